@@ -1,0 +1,35 @@
+"""crossview: cross-section models from range images, computed in the device frame.
+
+Public API (see docs/):
+
+- scenes and solids: :func:`load_scene`, :class:`Scene`, :class:`Solid` and the
+  primitives :func:`box`, :func:`sphere`, :func:`ellipsoid`, :func:`cylinder`,
+  :func:`cone`, :func:`torus`, :func:`mesh`, and :func:`union`,
+  :func:`difference`, :func:`intersection`;
+- sensors: :class:`Sensor`, :class:`SphericalDevice`, :class:`PinholeDevice`,
+  :class:`NoiseModel`, :class:`Pose`;
+- range images: :class:`RangeImage`, :func:`load_view`;
+- displays: :func:`intensity_image`, :func:`floating_horizon`.
+"""
+
+from .errors import CrossviewError, FileFormatError, GeometryError, InputError, SceneError
+from .geometry import Plane, Pose, look_at_rotation, rotation_matrix
+from .scene import (Scene, Solid, box, cone, cylinder, difference, ellipsoid, intersection, load_scene, mesh,
+                    sphere, torus, union)
+from .sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice
+from .rbuffer import RBuffer
+from .rangeimage import RangeImage, load_view
+from .display import floating_horizon, intensity_image
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CrossviewError", "FileFormatError", "GeometryError", "InputError", "SceneError",
+    "Plane", "Pose", "look_at_rotation", "rotation_matrix",
+    "Scene", "Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "load_scene", "mesh",
+    "sphere", "torus", "union",
+    "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice",
+    "RBuffer", "RangeImage", "load_view",
+    "floating_horizon", "intensity_image",
+    "__version__",
+]

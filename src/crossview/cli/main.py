@@ -1,0 +1,46 @@
+"""The ``crossview`` command: one sub-command per module of this package."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import CrossviewError
+from . import simulate
+
+__all__ = ["main", "build_parser"]
+
+COMMANDS = (simulate,)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="crossview",
+        description="Cross-section models from range images, computed in the device frame.",
+        epilog="Run 'crossview COMMAND --help' for a command's options and an example.",
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"crossview {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except CrossviewError as exc:
+        # User mistakes: one line naming the file, key or value; never a traceback.
+        print(f"crossview {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"crossview {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,13 @@
+"""Displays: intensity pictures and floating-horizon renderings of range images."""
+
+from .horizon import floating_horizon
+from .intensity import NO_RETURN_COLOUR, intensity_image
+
+__all__ = ["floating_horizon", "intensity_image", "NO_RETURN_COLOUR", "save_png"]
+
+
+def save_png(array, path) -> None:
+    """Write a uint8 (H, W) or (H, W, 3) picture as PNG (Pillow)."""
+    from PIL import Image
+
+    Image.fromarray(array).save(path, format="PNG")

@@ -1,0 +1,165 @@
+"""The RangeImage value: one view's ranges with everything needed to interpret them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import Pose
+from ..sensors.devices import DeviceModel, PinholeDevice
+from ..sensors.noise import NoiseModel
+
+__all__ = ["RangeImage", "FRAMES"]
+
+FRAMES = ("device", "model")
+
+
+class RangeImage:
+    """One range image: a (rows, cols) grid of ranges from one sensor location.
+
+    Parameters
+    ----------
+    ranges : (H, W) float32, ``units``; NaN = no return
+        Range along each pixel's beam, from the device origin.
+    device : DeviceModel
+        Beam model; its shape must equal ``ranges.shape``.
+    pose : Pose
+        Device frame to modeling frame, ``X = R x + t``.
+    units : str
+        Length unit of ranges and pose translation (e.g. "mm").
+    name : str
+        Sensor name.
+    noise : NoiseModel or None
+        The noise the image was simulated with (None: noise-free or unknown).
+    max_range : float, ``units``
+    object_ids : (H, W) int16 or None
+        Index into ``object_names`` of the object hit, -1 = none (simulations only).
+    incidence : (H, W) float32 or None, radians
+        Angle between beam and surface normal (simulations only).
+    object_names : tuple of str
+
+    Notes
+    -----
+    The arrays are made read-only: a RangeImage is a value. Pixel (i, j) is row
+    i, column j; see docs/conventions.md for the device frame.
+    """
+
+    __slots__ = ("ranges", "device", "pose", "units", "name", "noise", "max_range",
+                 "object_ids", "incidence", "object_names")
+
+    def __init__(self, ranges, device: DeviceModel, pose: Pose, units: str = "mm", name: str = "view",
+                 noise: NoiseModel | None = None, max_range: float = math.inf,
+                 object_ids=None, incidence=None, object_names=()):
+        r = np.asarray(ranges)
+        if r.ndim != 2:
+            raise InputError(f"ranges: expected a 2-D array, got shape {r.shape}")
+        if not isinstance(device, DeviceModel):
+            raise InputError(f"device: expected a DeviceModel, got {type(device).__name__}")
+        if r.shape != device.shape:
+            raise InputError(f"ranges: shape {r.shape} differs from the device grid {device.shape}")
+        if not isinstance(pose, Pose):
+            raise InputError(f"pose: expected a Pose, got {type(pose).__name__}")
+        if not isinstance(units, str) or not units:
+            raise InputError(f"units: expected a unit name such as 'mm', got {units!r}")
+        r = np.ascontiguousarray(r, dtype=np.float32)
+        if np.any(r[np.isfinite(r)] <= 0) or np.any(np.isinf(r)):
+            raise InputError("ranges: must be positive and finite, or NaN for no return")
+        r.setflags(write=False)
+        self.ranges = r
+        self.device = device
+        self.pose = pose
+        self.units = units
+        self.name = str(name)
+        self.noise = noise
+        self.max_range = float(max_range)
+        self.object_ids = self._channel(object_ids, np.int16, "object_ids")
+        self.incidence = self._channel(incidence, np.float32, "incidence")
+        self.object_names = tuple(str(n) for n in object_names)
+
+    def _channel(self, a, dtype, name):
+        if a is None:
+            return None
+        a = np.ascontiguousarray(a, dtype=dtype)
+        if a.shape != self.ranges.shape:
+            raise InputError(f"{name}: shape {a.shape} differs from ranges {self.ranges.shape}")
+        a.setflags(write=False)
+        return a
+
+    # -- geometry -------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.ranges.shape
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(H, W) bool: True where there is a return."""
+        return np.isfinite(self.ranges)
+
+    def directions(self, frame: str = "device") -> np.ndarray:
+        """(H, W, 3) float64 unit beam directions in ``frame`` ("device" or "model")."""
+        _check_frame(frame)
+        d = self.device.directions()
+        return d if frame == "device" else d @ self.pose.rotation.T
+
+    def points(self, frame: str = "device") -> np.ndarray:
+        """(H, W, 3) float64 points in ``frame``, ``units``; NaN where there is no return."""
+        _check_frame(frame)
+        p = self.device.directions() * self.ranges[..., None].astype(np.float64)
+        return p if frame == "device" else self.pose.apply(p)
+
+    def depth(self) -> np.ndarray:
+        """(H, W) float32 z-depth (distance along the boresight), ``units``; NaN = no return."""
+        if isinstance(self.device, PinholeDevice):
+            f = self.device.depth_factor()
+        else:
+            f = self.device.directions()[..., 2]
+        return (self.ranges * f).astype(np.float32)
+
+    def with_ranges(self, ranges) -> "RangeImage":
+        """A copy with other ranges (same device, pose and metadata)."""
+        return RangeImage(ranges, self.device, self.pose, self.units, self.name, self.noise, self.max_range,
+                          self.object_ids, self.incidence, self.object_names)
+
+    # -- files ----------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write the crossview range-image file (.npz; see docs/file-formats.md)."""
+        from .io import save_view
+
+        save_view(self, path)
+
+    def to_ply(self, path, frame: str = "device") -> None:
+        """Write a PLY point cloud that keeps the grid (Stanford ``range_grid``)."""
+        from .io import write_ply_grid
+
+        write_ply_grid(self, path, frame=frame)
+
+    def to_png(self, path, quantity: str = "range", scale: float | None = None) -> float:
+        """Write a 16-bit PNG of range or z-depth; returns the units per count used."""
+        from .io import write_png16
+
+        return write_png16(self, path, quantity=quantity, scale=scale)
+
+    def __eq__(self, other):
+        if not isinstance(other, RangeImage):
+            return NotImplemented
+        def same(a, b):
+            if a is None or b is None:
+                return a is b
+            return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        return (same(self.ranges, other.ranges) and self.device == other.device and self.pose == other.pose
+                and self.units == other.units and self.name == other.name and self.noise == other.noise
+                and self.max_range == other.max_range and same(self.object_ids, other.object_ids)
+                and same(self.incidence, other.incidence) and self.object_names == other.object_names)
+
+    __hash__ = None
+
+    def __repr__(self):
+        return (f"<RangeImage {self.name!r} {self.device.type} {self.shape[0]}x{self.shape[1]}, "
+                f"{int(self.valid.sum())} returns, {self.units}>")
+
+
+def _check_frame(frame):
+    if frame not in FRAMES:
+        raise InputError(f"frame: {frame!r} is not one of {', '.join(FRAMES)}")

@@ -1,0 +1,92 @@
+"""A scene: solids ORed together and the sensors that look at them."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputError
+from ..rangeimage import RangeImage
+from ..rbuffer import RBuffer
+from ..sensors import Sensor, apply_noise
+from .schema import UNITS, parse_scene, read_scene_file
+from .solids import Solid, union
+
+__all__ = ["Scene", "load_scene"]
+
+
+class Scene:
+    """Named solids (their union is the scene's object) and sensors.
+
+    Parameters
+    ----------
+    objects : sequence of (name, Solid)
+        Top-level objects; the scene is their union (OR).
+    sensors : sequence of Sensor
+    units : str
+        Length unit of all coordinates (e.g. "mm").
+    """
+
+    def __init__(self, objects, sensors=(), units: str = "mm", source: Path | None = None):
+        self.objects = tuple((str(n), s) for n, s in objects)
+        if not self.objects:
+            raise InputError("scene: needs at least one object")
+        for n, s in self.objects:
+            if not isinstance(s, Solid):
+                raise InputError(f"scene object {n!r}: expected a Solid, got {type(s).__name__}")
+        self.sensors = tuple(sensors)
+        for s in self.sensors:
+            if not isinstance(s, Sensor):
+                raise InputError(f"scene sensors: expected Sensor values, got {type(s).__name__}")
+        if units not in UNITS:
+            raise InputError(f"units: {units!r} is not one of {', '.join(UNITS)}")
+        self.units = units
+        self.source = source
+
+    @cached_property
+    def solid(self) -> Solid:
+        """The union of the top-level objects: the ground truth of every view."""
+        solids = [s for _, s in self.objects]
+        return solids[0] if len(solids) == 1 else union(solids)
+
+    @cached_property
+    def rbuffer(self) -> RBuffer:
+        return RBuffer(self.objects)
+
+    def sensor(self, name: str) -> Sensor:
+        for s in self.sensors:
+            if s.name == name:
+                return s
+        raise InputError(f"sensor: no sensor named {name!r} (have: {', '.join(s.name for s in self.sensors)})")
+
+    def scan_sensor(self, sensor: Sensor) -> RangeImage:
+        """Simulate one range image of this scene from ``sensor``."""
+        hit = self.rbuffer.cast(sensor.device, sensor.pose, sensor.max_range)
+        ranges = hit.ranges
+        if sensor.noise is not None and not sensor.noise.is_zero:
+            ranges = apply_noise(ranges, hit.incidence, sensor.noise, sensor.max_range)
+        return RangeImage(ranges, sensor.device, sensor.pose, units=self.units, name=sensor.name,
+                          noise=sensor.noise, max_range=sensor.max_range, object_ids=hit.object_ids,
+                          incidence=hit.incidence, object_names=[n for n, _ in self.objects])
+
+    def scan(self, progress: Callable[[int, int], None] | None = None) -> list[RangeImage]:
+        """One RangeImage per sensor, in file order."""
+        if not self.sensors:
+            raise InputError("scene: has no [[sensor]] to scan with")
+        views = []
+        for k, s in enumerate(self.sensors):
+            views.append(self.scan_sensor(s))
+            if progress is not None:
+                progress(k + 1, len(self.sensors))
+        return views
+
+    def __repr__(self):
+        return f"<Scene {len(self.objects)} objects, {len(self.sensors)} sensors, {self.units}>"
+
+
+def load_scene(path) -> Scene:
+    """Read a scene TOML file (see docs/scene-files.md)."""
+    data, base = read_scene_file(path)
+    units, objects, sensors = parse_scene(data, base)
+    return Scene(objects, sensors, units, source=Path(path))

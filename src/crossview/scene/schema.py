@@ -1,0 +1,332 @@
+"""Scene files (TOML): parse and check every key, build solids and sensors.
+
+Every mistake is reported as a :class:`SceneError` naming the key, in the form
+``object[2] 'cone'.radius_top: must be non-negative, got -1``.
+See docs/scene-files.md for the schema.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError, InputError, SceneError
+from ..geometry import Pose, look_at_rotation, rotation_matrix
+from ..sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice
+from . import solids as S
+
+__all__ = ["parse_scene", "read_scene_file", "UNITS", "SHAPES", "SENSOR_TYPES"]
+
+UNITS = ("um", "mm", "cm", "m", "in", "ft")
+BOOLEANS = ("union", "difference", "intersection")
+SENSOR_TYPES = ("spherical", "pinhole")
+
+_TRANSFORM_KEYS = ("rotation", "translation", "scale")
+# Per shape: required keys, optional keys (besides name, shape, transforms, tessellation).
+SHAPES = {
+    "box": (("center", "size"), ()),
+    "sphere": (("center", "radius"), ()),
+    "ellipsoid": (("center", "radii"), ()),
+    "cylinder": (("base", "axis", "height", "radius"), ()),
+    "cone": (("base", "axis", "height", "radius_bottom", "radius_top"), ()),
+    "torus": (("center", "axis", "major_radius", "minor_radius"), ()),
+    "mesh": (("file",), ()),
+    "union": (("operands",), ()),
+    "difference": (("operands",), ()),
+    "intersection": (("operands",), ()),
+}
+
+
+class _Table:
+    """A TOML table being read: every key must be used exactly once or it is unknown."""
+
+    def __init__(self, data, where: str):
+        if not isinstance(data, dict):
+            raise SceneError(f"{where}: expected a table, got {type(data).__name__}")
+        self.data = data
+        self.where = where
+        self.used: set[str] = set()
+
+    def key(self, k: str) -> str:
+        return f"{self.where}.{k}" if self.where else k
+
+    def has(self, k: str) -> bool:
+        return k in self.data
+
+    def get(self, k: str, default=None, required: bool = False):
+        self.used.add(k)
+        if k not in self.data:
+            if required:
+                raise SceneError(f"{self.key(k)}: missing")
+            return default
+        return self.data[k]
+
+    def number(self, k, default=None, required=False, positive=False, nonneg=False):
+        v = self.get(k, default, required)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise SceneError(f"{self.key(k)}: expected a finite number, got {v!r}")
+        if positive and v <= 0:
+            raise SceneError(f"{self.key(k)}: must be positive, got {v!r}")
+        if nonneg and v < 0:
+            raise SceneError(f"{self.key(k)}: must not be negative, got {v!r}")
+        return float(v)
+
+    def integer(self, k, default=None, required=False, positive=False):
+        v = self.get(k, default, required)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise SceneError(f"{self.key(k)}: expected an integer, got {v!r}")
+        if positive and v <= 0:
+            raise SceneError(f"{self.key(k)}: must be a positive integer, got {v!r}")
+        return v
+
+    def vector(self, k, n=3, default=None, required=False):
+        v = self.get(k, default, required)
+        if v is None:
+            return None
+        if (not isinstance(v, list) or len(v) != n
+                or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in v)):
+            raise SceneError(f"{self.key(k)}: expected {n} finite numbers, got {v!r}")
+        return [float(x) for x in v]
+
+    def string(self, k, default=None, required=False, choices=None):
+        v = self.get(k, default, required)
+        if v is None:
+            return None
+        if not isinstance(v, str):
+            raise SceneError(f"{self.key(k)}: expected a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise SceneError(f"{self.key(k)}: {v!r} is not one of {', '.join(choices)}")
+        return v
+
+    def finish(self):
+        unknown = [k for k in self.data if k not in self.used]
+        if unknown:
+            raise SceneError(f"{self.key(unknown[0])}: unknown key (allowed here: {', '.join(sorted(self.used))})")
+
+
+def read_scene_file(path) -> tuple[dict, Path]:
+    p = Path(path)
+    if not p.is_file():
+        raise FileFormatError(f"{p}: scene file not found")
+    try:
+        with open(p, "rb") as fh:
+            return tomllib.load(fh), p.parent
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{p}: not valid TOML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FileFormatError(f"{p}: cannot read ({exc})") from None
+
+
+def parse_scene(data: dict, base_dir: Path = Path(".")):
+    """Check a scene table and build its parts.
+
+    Returns
+    -------
+    units : str
+    objects : list of (name, Solid)
+        The top-level objects, in file order (operands of Booleans excluded).
+    sensors : list of Sensor
+        In file order.
+    """
+    top = _Table(data, "")
+    units = top.string("units", default="mm", choices=UNITS)
+    rel_tol = top.number("tessellation", default=S.DEFAULT_TOLERANCE, positive=True)
+    raw_objects = top.get("object", default=[])
+    raw_sensors = top.get("sensor", default=[])
+    top.finish()
+    if not isinstance(raw_objects, list) or not raw_objects:
+        raise SceneError("object: the scene needs at least one [[object]]")
+    if not isinstance(raw_sensors, list):
+        raise SceneError("sensor: expected an array of tables [[sensor]]")
+    objects = _build_objects(raw_objects, base_dir, rel_tol)
+    sensors = []
+    names = set()
+    for k, raw in enumerate(raw_sensors):
+        s = _build_sensor(raw, f"sensor[{k}]")
+        if s.name in names:
+            raise SceneError(f"sensor[{k}].name: {s.name!r} is used twice")
+        names.add(s.name)
+        sensors.append(s)
+    return units, objects, sensors
+
+
+def _build_objects(raw_objects, base_dir: Path, rel_tol: float):
+    tables: dict[str, _Table] = {}
+    order = []
+    for k, raw in enumerate(raw_objects):
+        t = _Table(raw, f"object[{k}]")
+        name = t.string("name", required=True)
+        if not name:
+            raise SceneError(f"object[{k}].name: must not be empty")
+        t.where = f"object[{k}] {name!r}"
+        if name in tables:
+            raise SceneError(f"object[{k}].name: {name!r} is used twice")
+        tables[name] = t
+        order.append(name)
+    used_as_operand: dict[str, str] = {}
+    for name in order:
+        t = tables[name]
+        shape = t.string("shape", required=True, choices=tuple(SHAPES))
+        if shape in BOOLEANS:
+            ops = t.get("operands", required=True)
+            if not isinstance(ops, list) or len(ops) < 2 or not all(isinstance(o, str) for o in ops):
+                raise SceneError(f"{t.key('operands')}: expected a list of at least two object names, got {ops!r}")
+            for o in ops:
+                if o not in tables:
+                    raise SceneError(f"{t.key('operands')}: no object named {o!r}")
+                if o == name:
+                    raise SceneError(f"{t.key('operands')}: {name!r} cannot be its own operand")
+                if o in used_as_operand:
+                    raise SceneError(f"{t.key('operands')}: {o!r} is already an operand of {used_as_operand[o]!r}")
+                used_as_operand[o] = name
+    built: dict[str, S.Solid] = {}
+    visiting: set[str] = set()
+
+    def build(name):
+        if name in built:
+            return built[name]
+        if name in visiting:
+            raise SceneError(f"{tables[name].where}.operands: Boolean operands form a cycle")
+        visiting.add(name)
+        solid = _build_object(tables[name], base_dir, rel_tol, build)
+        visiting.discard(name)
+        built[name] = solid
+        return solid
+
+    for name in order:
+        build(name)
+    return [(n, built[n]) for n in order if n not in used_as_operand]
+
+
+def _build_object(t: _Table, base_dir: Path, rel_tol: float, build):
+    shape = t.get("shape")
+    required, _ = SHAPES[shape]
+    rel = t.number("tessellation", default=rel_tol, positive=True)
+    kw = {"relative_tolerance": rel, "name": t.where}
+    try:
+        if shape == "box":
+            solid = S.box(t.vector("center", required=True), t.vector("size", required=True), name=t.where)
+        elif shape == "sphere":
+            solid = S.sphere(t.vector("center", required=True), t.number("radius", required=True, positive=True), **kw)
+        elif shape == "ellipsoid":
+            solid = S.ellipsoid(t.vector("center", required=True), t.vector("radii", required=True), **kw)
+        elif shape == "cylinder":
+            solid = S.cylinder(t.vector("base", required=True), t.vector("axis", required=True),
+                               t.number("height", required=True, positive=True), _radius(t, "radius"), **kw)
+        elif shape == "cone":
+            solid = S.cone(t.vector("base", required=True), t.vector("axis", required=True),
+                           t.number("height", required=True, positive=True),
+                           _radius(t, "radius_bottom"), _radius(t, "radius_top"), **kw)
+        elif shape == "torus":
+            solid = S.torus(t.vector("center", required=True), t.vector("axis", required=True),
+                            t.number("major_radius", required=True, positive=True),
+                            t.number("minor_radius", required=True, positive=True), **kw)
+        elif shape == "mesh":
+            f = t.string("file", required=True)
+            solid = S.mesh(base_dir / f, name=t.where)
+        else:
+            ops = [build(o) for o in t.get("operands")]
+            solid = {"union": S.union, "difference": S.difference, "intersection": S.intersection}[shape](ops)
+        solid = _apply_transforms(t, solid)
+    except SceneError:
+        raise
+    except InputError as exc:
+        raise SceneError(str(exc)) from None
+    t.finish()
+    if solid.is_empty:
+        raise SceneError(f"{t.where}: the solid is empty")
+    return solid
+
+
+def _radius(t: _Table, k: str):
+    v = t.get(k, required=True)
+    if isinstance(v, list):
+        return t.vector(k, n=2)
+    return t.number(k, required=True, nonneg=True)
+
+
+def _apply_transforms(t: _Table, solid):
+    """Scale, then rotate, then translate, all about the modeling origin."""
+    if t.has("scale"):
+        s = t.get("scale")
+        if isinstance(s, list):
+            s = t.vector("scale")
+        else:
+            s = t.number("scale", positive=True)
+        solid = solid.scaled(s)
+    if t.has("rotation"):
+        solid = solid.rotated(rotation_matrix(t.get("rotation"), t.key("rotation")))
+    if t.has("translation"):
+        solid = solid.translated(t.vector("translation"))
+    return solid
+
+
+def _build_sensor(raw, where: str) -> Sensor:
+    t = _Table(raw, where)
+    name = t.string("name", required=True)
+    t.where = f"{where} {name!r}"
+    kind = t.string("type", required=True, choices=SENSOR_TYPES)
+    rows = t.integer("rows", required=True, positive=True)
+    cols = t.integer("cols", required=True, positive=True)
+    position = t.vector("position", required=True)
+    try:
+        if t.has("rotation"):
+            if t.has("look_at") or t.has("up"):
+                raise SceneError(f"{t.key('rotation')}: give either rotation or look_at/up, not both")
+            R = rotation_matrix(t.get("rotation"), t.key("rotation"))
+        else:
+            look = t.vector("look_at", required=True)
+            up = t.vector("up", default=[0.0, 0.0, 1.0])
+            R = look_at_rotation(position, look, up)
+        if kind == "spherical":
+            device = SphericalDevice(rows, cols, _pair(t, "alpha"), _pair(t, "beta"))
+        else:
+            device = _pinhole(t, rows, cols)
+        max_range = t.number("max_range", positive=True)
+        max_range = math.inf if max_range is None else max_range
+        noise = None
+        if t.has("noise"):
+            nt = _Table(t.get("noise"), t.key("noise"))
+            names = NoiseModel.__dataclass_fields__
+            args = {k: nt.get(k) for k in list(nt.data) if k in names}
+            nt.finish()
+            noise = NoiseModel(**args)
+        t.finish()
+        return Sensor(name, device, Pose(R, np.asarray(position)), max_range, noise)
+    except SceneError:
+        raise
+    except InputError as exc:
+        # Device, pose and noise messages start with their key: prefix the sensor.
+        raise SceneError(f"{t.where}.{exc}") from None
+
+
+def _pair(t: _Table, k: str):
+    return t.vector(k, n=2, required=True)
+
+
+def _pinhole(t: _Table, rows: int, cols: int) -> PinholeDevice:
+    if t.has("fov_x"):
+        for k in ("fx", "fy"):
+            if t.has(k):
+                raise SceneError(f"{t.key(k)}: give either fov_x (and fov_y) or fx/fy, not both")
+        fov_x = t.number("fov_x", positive=True)
+        fov_y = t.number("fov_y", positive=True)
+        for k, v in (("fov_x", fov_x), ("fov_y", fov_y)):
+            if v is not None and v >= 180:
+                raise SceneError(f"{t.key(k)}: must be below 180 degrees, got {v}")
+        d = PinholeDevice.from_fov(rows, cols, fov_x, fov_y)
+        cx = t.number("cx", default=d.cx)
+        cy = t.number("cy", default=d.cy)
+        return PinholeDevice(rows, cols, d.fx, d.fy, cx, cy)
+    fx = t.number("fx", required=True, positive=True)
+    fy = t.number("fy", default=fx, positive=True)
+    cx = t.number("cx", default=(cols - 1) / 2.0)
+    cy = t.number("cy", default=(rows - 1) / 2.0)
+    return PinholeDevice(rows, cols, fx, fy, cx, cy)

@@ -1,0 +1,231 @@
+"""Device models: the beam of every pixel in the device Cartesian frame.
+
+A device model knows the grid (rows x cols) and, for each pixel, the unit
+direction of its beam from the device origin. Range r along the beam of pixel
+(i, j) is the device point ``r * directions[i, j]``.
+
+Conventions (written once, in docs/conventions.md, and tested):
+
+- Device frame: right-handed, z along the boresight, x towards increasing
+  image column (image right), y towards increasing image row (image down).
+- Pixel (i, j) is row i, column j; (0, 0) is the top-left of the image.
+- Samples sit at pixel centres: the field of view spans the outer edges of the
+  edge pixels, never the edge pixels' centres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "device_from_dict", "DEVICE_TYPES"]
+
+
+def _grid_size(rows, cols):
+    for key, v in (("rows", rows), ("cols", cols)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v <= 0:
+            raise InputError(f"{key}: must be a positive integer, got {v!r}")
+    return int(rows), int(cols)
+
+
+class DeviceModel:
+    """Base of all device models: a rows x cols grid of beams."""
+
+    type: str = ""
+    rows: int
+    cols: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.rows, self.cols)
+
+    def directions(self) -> np.ndarray:
+        """(rows, cols, 3) float64 unit beam directions, device frame (read-only, cached)."""
+        raise NotImplementedError
+
+    def angular_step(self) -> float:
+        """Nominal angle between neighbouring beams, radians (the larger of the two axes)."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class SphericalDevice(DeviceModel):
+    """Time-of-flight scanner with a polygon (beta) and a nodding (alpha) mirror.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Image size; rows follow alpha, columns follow beta.
+    alpha : (2,) float, degrees
+        Vertical field [alpha_first, alpha_last] of the nodding mirror; row i
+        samples ``alpha_first + (i + 0.5) * (alpha_last - alpha_first) / rows``.
+    beta : (2,) float, degrees
+        Horizontal field of the polygon mirror; column j samples
+        ``beta_first + (j + 0.5) * (beta_last - beta_first) / cols``.
+
+    Notes
+    -----
+    The device point of a return at range r is (the seed's equations 11.9-11.11)
+    ``x = r sin(beta) cos(alpha)``, ``y = r sin(alpha)``, ``z = r cos(beta) cos(alpha)``.
+    With ``alpha_first < alpha_last`` the rows run towards +y (down the image);
+    with ``beta_first < beta_last`` the columns run towards +x (right).
+    """
+
+    rows: int
+    cols: int
+    alpha: tuple[float, float]
+    beta: tuple[float, float]
+    type = "spherical"
+
+    def __post_init__(self):
+        _grid_size(self.rows, self.cols)
+        for key in ("alpha", "beta"):
+            v = getattr(self, key)
+            try:
+                a = tuple(float(x) for x in v)
+            except (TypeError, ValueError):
+                raise InputError(f"{key}: expected [first, last] in degrees, got {v!r}") from None
+            if len(a) != 2 or not all(math.isfinite(x) for x in a):
+                raise InputError(f"{key}: expected [first, last] in degrees, got {v!r}")
+            if a[0] == a[1]:
+                raise InputError(f"{key}: first and last must differ, got {list(a)}")
+            if max(abs(a[0]), abs(a[1])) >= 90.0:
+                raise InputError(f"{key}: angles must lie strictly between -90 and 90 degrees, got {list(a)}")
+            object.__setattr__(self, key, a)
+
+    @cached_property
+    def alphas(self) -> np.ndarray:
+        """(rows,) float64, radians: the nodding angle of each row."""
+        a0, a1 = np.radians(self.alpha)
+        return a0 + (np.arange(self.rows) + 0.5) * (a1 - a0) / self.rows
+
+    @cached_property
+    def betas(self) -> np.ndarray:
+        """(cols,) float64, radians: the polygon angle of each column."""
+        b0, b1 = np.radians(self.beta)
+        return b0 + (np.arange(self.cols) + 0.5) * (b1 - b0) / self.cols
+
+    @cached_property
+    def _directions(self) -> np.ndarray:
+        ca, sa = np.cos(self.alphas)[:, None], np.sin(self.alphas)[:, None]
+        cb, sb = np.cos(self.betas)[None, :], np.sin(self.betas)[None, :]
+        d = np.empty((self.rows, self.cols, 3))
+        d[..., 0] = sb * ca
+        d[..., 1] = sa
+        d[..., 2] = cb * ca
+        d.setflags(write=False)
+        return d
+
+    def directions(self) -> np.ndarray:
+        return self._directions
+
+    def angular_step(self) -> float:
+        return float(max(abs(np.radians(self.alpha[1] - self.alpha[0])) / self.rows,
+                         abs(np.radians(self.beta[1] - self.beta[0])) / self.cols))
+
+    def to_dict(self) -> dict:
+        return {"type": self.type, "rows": self.rows, "cols": self.cols,
+                "alpha": list(self.alpha), "beta": list(self.beta)}
+
+
+@dataclass(frozen=True)
+class PinholeDevice(DeviceModel):
+    """Depth camera: a pinhole with intrinsics in pixels.
+
+    Parameters
+    ----------
+    rows, cols : int
+    fx, fy : float, pixels
+        Focal lengths.
+    cx, cy : float, pixels
+        Principal point, in the convention that pixel (i, j) has its centre at
+        image coordinates (u, v) = (j, i) (OpenCV's).
+
+    Notes
+    -----
+    The beam of pixel (i, j) points along ((j - cx) / fx, (i - cy) / fy, 1),
+    normalised. Ranges are along that beam; :meth:`depth_factor` converts them
+    to z-depth (``depth = range * factor``). Use :meth:`from_fov` to give a
+    field of view instead of focal lengths.
+    """
+
+    rows: int
+    cols: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    type = "pinhole"
+
+    def __post_init__(self):
+        _grid_size(self.rows, self.cols)
+        for key in ("fx", "fy", "cx", "cy"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+                raise InputError(f"{key}: expected a finite number, got {v!r}")
+            object.__setattr__(self, key, float(v))
+        if self.fx <= 0 or self.fy <= 0:
+            raise InputError(f"fx, fy: focal lengths must be positive, got {self.fx}, {self.fy}")
+
+    @classmethod
+    def from_fov(cls, rows: int, cols: int, fov_x: float, fov_y: float | None = None) -> "PinholeDevice":
+        """Centred pinhole whose field spans ``fov_x`` (and ``fov_y``) degrees edge to edge.
+
+        Without ``fov_y`` the pixels are square (fy = fx).
+        """
+        rows, cols = _grid_size(rows, cols)
+        for key, v in (("fov_x", fov_x), ("fov_y", fov_y)):
+            if v is not None and not (0 < v < 180):
+                raise InputError(f"{key}: must lie strictly between 0 and 180 degrees, got {v!r}")
+        fx = 0.5 * cols / math.tan(math.radians(fov_x) / 2)
+        fy = fx if fov_y is None else 0.5 * rows / math.tan(math.radians(fov_y) / 2)
+        return cls(rows, cols, fx, fy, (cols - 1) / 2.0, (rows - 1) / 2.0)
+
+    @cached_property
+    def _directions(self) -> np.ndarray:
+        j = (np.arange(self.cols) - self.cx) / self.fx
+        i = (np.arange(self.rows) - self.cy) / self.fy
+        d = np.empty((self.rows, self.cols, 3))
+        d[..., 0] = j[None, :]
+        d[..., 1] = i[:, None]
+        d[..., 2] = 1.0
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        d.setflags(write=False)
+        return d
+
+    def directions(self) -> np.ndarray:
+        return self._directions
+
+    def depth_factor(self) -> np.ndarray:
+        """(rows, cols) float64: z-depth per unit range along each beam."""
+        return self._directions[..., 2]
+
+    def angular_step(self) -> float:
+        return float(1.0 / min(self.fx, self.fy))
+
+    def to_dict(self) -> dict:
+        return {"type": self.type, "rows": self.rows, "cols": self.cols,
+                "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy}
+
+
+DEVICE_TYPES = {"spherical": SphericalDevice, "pinhole": PinholeDevice}
+
+
+def device_from_dict(d: dict) -> DeviceModel:
+    """Rebuild a device model from :meth:`DeviceModel.to_dict` output."""
+    t = d.get("type")
+    if t not in DEVICE_TYPES:
+        raise InputError(f"device type: {t!r} is not one of {', '.join(DEVICE_TYPES)}")
+    args = {k: v for k, v in d.items() if k != "type"}
+    try:
+        return DEVICE_TYPES[t](**args)
+    except TypeError as exc:
+        raise InputError(f"device ({t}): {exc}") from None
