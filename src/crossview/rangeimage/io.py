@@ -202,7 +202,7 @@ def write_png16(view: RangeImage, path, quantity: str = "range", scale: float | 
 
     if quantity not in QUANTITIES:
         raise InputError(f"quantity: {quantity!r} is not one of {', '.join(QUANTITIES)}")
-    values = view.ranges if quantity == "range" else view.depth()
+    values = (view.ranges if quantity == "range" else view.depth()).astype(np.float64)
     finite = np.isfinite(values)
     if scale is None:
         top = float(values[finite].max()) if finite.any() else 1.0

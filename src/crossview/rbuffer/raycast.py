@@ -20,12 +20,13 @@ from ..errors import InputError
 from ..geometry import Pose
 from ..scene.solids import Solid
 from ..sensors.devices import DeviceModel
+from ._kernels import cull_beams, model_beams, record_hits
 
 __all__ = ["RBuffer", "RBufferResult"]
 
 #: Rays per task handed to a worker thread: large enough that Python overhead
 #: is small, small enough that both cores stay busy to the end.
-_CHUNK = 1 << 16
+_CHUNK = 1 << 13
 
 
 class RBufferResult:
@@ -55,60 +56,163 @@ class RBuffer:
         The scene's top-level objects; object index k is the k-th pair.
     threads : int, optional
         Worker threads for casting (default: all cores).
+    cull : bool
+        Skip the beams that provably miss every object (default). Off, every
+        beam is cast; the result is the same, only slower.
+
+    Notes
+    -----
+    All objects go into one Embree geometry; a face-to-object table tells
+    which object a hit triangle belongs to. Beams outside every object's
+    convex hull, as seen from the sensor, are never cast. The range of a hit is solved in float64
+    against the hit triangle's plane, so it is exact for the tessellation.
     """
 
-    def __init__(self, objects, threads: int | None = None):
+    def __init__(self, objects, threads: int | None = None, cull: bool = True):
+        objects = list(objects)
         self.names = tuple(name for name, _ in objects)
         if not self.names:
             raise InputError("r-buffer: the scene has no objects")
         if len(self.names) > np.iinfo(np.int16).max:
             raise InputError(f"r-buffer: too many objects ({len(self.names)})")
-        self._scene = rtcore_scene.EmbreeScene()
-        self._meshes = []  # keep the embreex geometries alive with the scene
-        for name, solid in objects:
+        verts, faces, owner, hulls = [], [], [], []
+        offset = 0
+        for k, (name, solid) in enumerate(objects):
             if not isinstance(solid, Solid):
                 raise InputError(f"r-buffer: object {name!r} is not a Solid")
             v, f = solid.triangles()
             if len(f) == 0:
                 continue
-            self._meshes.append(TriangleMesh(self._scene, v.astype(np.float32), f.astype(np.int32)))
-        # embreex numbers geometries in insertion order; empty solids were skipped.
-        self._geom_to_object = np.array(
-            [k for k, (_, s) in enumerate(objects) if s.num_triangles > 0] + [-1], np.int16)
+            verts.append(v)
+            faces.append(f + offset)
+            owner.append(np.full(len(f), k, np.int16))
+            hulls.append(_hull_vertices(v))
+            offset += len(v)
+        if not faces:
+            raise InputError("r-buffer: every object is empty")
+        V = np.vstack(verts)
+        F = np.vstack(faces)
+        e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
+        n = np.cross(e1, e2)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        self._normals = np.ascontiguousarray(n)
+        self._offsets = np.einsum("ij,ij->i", n, V[F[:, 0]])
+        self._face_object = np.concatenate(owner)
+        if len(hulls) > _MAX_HULLS:  # many small objects: one hull for all keeps culling cheap
+            hulls = [_hull_vertices(np.vstack(hulls))]
+        self._hulls = hulls
+        self.cull = bool(cull)
+        self._scene = rtcore_scene.EmbreeScene()
+        self._mesh = TriangleMesh(self._scene, V.astype(np.float32), F.astype(np.int32))
         self.threads = threads or os.cpu_count() or 1
+        self.num_triangles = len(F)
+
+    def _silhouettes(self, pose: Pose):
+        return _silhouettes_of(self._hulls, pose, self.cull)
 
     def cast(self, device: DeviceModel, pose: Pose, max_range: float = np.inf) -> RBufferResult:
         """Cast every beam of ``device`` placed at ``pose``; keep the nearest hit."""
         dirs = device.directions().reshape(-1, 3)
         n = dirs.shape[0]
-        R = pose.rotation.astype(np.float64)
-        t = pose.translation.astype(np.float32)
+        R = np.ascontiguousarray(pose.rotation)
+        t = np.ascontiguousarray(pose.translation)
+        reach = float(max_range) if np.isfinite(max_range) else np.finfo(np.float64).max
+        mask = np.empty(n, np.bool_)
         ranges = np.empty(n, np.float32)
         ids = np.empty(n, np.int16)
         inc = np.empty(n, np.float32)
-        origins = np.broadcast_to(t, (min(n, _CHUNK), 3)).copy()
+        axes, sines = _beam_tiles(device)
+        frames, limits, cullable = self._silhouettes(pose)
+        cull_beams(dirs, device.cols, _TILE, axes, sines, frames, _DOP, limits, cullable, mask, ranges, ids, inc)
+        index = np.flatnonzero(mask)
+        chunks = [index[s:s + _CHUNK] for s in range(0, len(index), _CHUNK)]
+        origins = np.broadcast_to(t.astype(np.float32), (_CHUNK, 3)).copy()
 
-        def work(start):
-            stop = min(start + _CHUNK, n)
-            d = (dirs[start:stop] @ R.T).astype(np.float32)
-            o = origins[: stop - start]
-            hit = self._scene.run(o, d, output=1)
-            tfar = hit["tfar"]
-            geom = hit["geomID"]
-            miss = (geom < 0) | ~(tfar < max_range)
-            ranges[start:stop] = np.where(miss, np.nan, tfar)
-            ids[start:stop] = np.where(miss, -1, self._geom_to_object[geom])
-            ng = hit["Ng"]
-            with np.errstate(invalid="ignore", divide="ignore"):  # misses have Ng = 0
-                cos = np.abs(np.einsum("ij,ij->i", ng, d)) / np.linalg.norm(ng, axis=1)
-                inc[start:stop] = np.where(miss, np.nan, np.arccos(np.minimum(cos, 1.0)))
+        def work(idx):
+            d = np.empty((len(idx), 3), np.float32)
+            model_beams(dirs, R, idx, d)
+            prim = self._scene.run(origins[: len(idx)], d)  # nearest triangle per ray, -1 = miss
+            record_hits(idx, prim, dirs, R, t, self._normals, self._offsets, self._face_object, reach,
+                        ranges, ids, inc)
 
-        starts = range(0, n, _CHUNK)
-        if self.threads > 1 and n > _CHUNK:
+        if self.threads > 1 and len(chunks) > 1:
             with ThreadPoolExecutor(self.threads) as pool:
-                list(pool.map(work, starts))
+                list(pool.map(work, chunks))
         else:
-            for s in starts:
-                work(s)
+            for c in chunks:
+                work(c)
         shape = device.shape
         return RBufferResult(ranges.reshape(shape), ids.reshape(shape), inc.reshape(shape))
+
+
+#: Beams are culled a tile of _TILE x _TILE at a time before one by one.
+_TILE = 8
+_TILE_CACHE: dict = {}
+
+
+def _beam_tiles(device: DeviceModel):
+    """Per tile of beams: a unit axis and the sine of a cone half-angle holding them all (cached)."""
+    key = (device, _TILE)
+    hit = _TILE_CACHE.get(key)
+    if hit is not None:
+        return hit
+    d = device.directions()
+    H, W = device.shape
+    nbr, nbc = -(-H // _TILE), -(-W // _TILE)
+    pad = np.full((nbr * _TILE, nbc * _TILE, 3), np.nan)
+    pad[:H, :W] = d
+    tiles = pad.reshape(nbr, _TILE, nbc, _TILE, 3).transpose(0, 2, 1, 3, 4).reshape(nbr, nbc, -1, 3)
+    axes = np.nanmean(tiles, axis=2)
+    axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
+    cos = np.nanmin(np.einsum("abkj,abj->abk", tiles, axes), axis=2)
+    sines = np.sqrt(np.clip(1 - cos ** 2, 0, 1)) * (1 + 1e-6) + 1e-12
+    if len(_TILE_CACHE) > 16:
+        _TILE_CACHE.clear()
+    _TILE_CACHE[key] = (np.ascontiguousarray(axes), np.ascontiguousarray(sines))
+    return _TILE_CACHE[key]
+
+
+#: Above this many objects, culling uses one hull around all of them.
+_MAX_HULLS = 16  # also the width of the cull kernel's per-tile bit set (< 64)
+#: Directions of the polygon that bounds each object's silhouette (a 16-sided k-DOP).
+_DOP = np.column_stack([np.cos(np.arange(16) * np.pi / 8), np.sin(np.arange(16) * np.pi / 8)])
+#: Beams further than this from the silhouette's centre direction are not culled (gnomonic
+#: projection gets ill-conditioned towards 90 degrees).
+_MAX_CULL_ANGLE = np.radians(80.0)
+
+
+def _hull_vertices(v: np.ndarray) -> np.ndarray:
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return v[ConvexHull(v).vertices]
+    except (QhullError, ValueError):  # flat or degenerate: every vertex bounds it
+        return v
+
+
+def _silhouettes_of(hulls, pose: Pose, cull: bool):
+    K = len(hulls)
+    frames = np.zeros((K, 3, 3))
+    limits = np.zeros((K, len(_DOP)))
+    cullable = np.zeros(K, np.bool_)
+    for k, h in enumerate(hulls):
+        x = pose.apply_inverse(h)  # hull vertices in the device frame
+        c = x.mean(axis=0)
+        nc = np.linalg.norm(c)
+        if not cull or nc == 0:
+            continue
+        e3 = c / nc
+        cos_to_axis = (x @ e3) / np.linalg.norm(x, axis=1)
+        if cos_to_axis.min() <= np.cos(_MAX_CULL_ANGLE):
+            continue  # the sensor is inside or too near the hull: cast every beam
+        e1 = np.cross(e3, np.eye(3)[int(np.argmin(np.abs(e3)))])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(e3, e1)
+        w = x @ e3
+        g = np.column_stack([x @ e1, x @ e2]) / w[:, None]
+        lim = (g @ _DOP.T).max(axis=0)
+        # Pad for float32 rounding of the rays Embree casts (about 1e-7 rad).
+        limits[k] = lim + 1e-6 * (1.0 + np.abs(g).max())
+        frames[k] = np.stack([e1, e2, e3])
+        cullable[k] = True
+    return frames, limits, cullable

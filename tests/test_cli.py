@@ -1,0 +1,81 @@
+"""The crossview command: outputs, help, and one-line errors with exit status 2."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import crossview as cv
+from crossview.cli.main import main
+
+SMALL = """
+units = "mm"
+[[object]]
+name = "ball"
+shape = "sphere"
+center = [0, 0, 0]
+radius = 30
+[[sensor]]
+name = "front"
+type = "spherical"
+position = [0, -200, 0]
+look_at = [0, 0, 0]
+rows = 40
+cols = 50
+alpha = [-10, 10]
+beta = [-12, 12]
+[[sensor]]
+name = "cam"
+type = "pinhole"
+position = [0, 0, 200]
+look_at = [0, 0, 0]
+up = [0, 1, 0]
+rows = 30
+cols = 40
+fov_x = 30
+"""
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    p = tmp_path / "small.toml"
+    p.write_text(SMALL)
+    return p
+
+
+def test_simulate_writes_views_and_figures(scene_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["simulate", str(scene_file), "-o", str(out), "--figures", "--ply", "--png16", "-q"]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    for view in ("front", "cam"):
+        for suffix in (".npz", ".ply", "-range16.png", "-intensity.png", "-intensity-eq.png", "-horizon.png"):
+            assert f"{view}{suffix}" in names
+    v = cv.load_view(out / "front.npz")
+    again = cv.load_scene(scene_file).scan()[0]
+    assert v == again
+    img = np.asarray(Image.open(out / "front-intensity.png"))
+    assert img.shape == (40, 50, 3)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["simulate", "{dir}/missing.toml", "-o", "{dir}/o"], "missing.toml: scene file not found"),
+    (["simulate", "{bad}", "-o", "{dir}/o"], "radius: must be positive"),
+    (["simulate", "{scene}", "-o", "{scene}"], "exists and is not a folder"),
+])
+def test_user_mistakes_exit_2_with_one_line(scene_file, tmp_path, args, message, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(SMALL.replace("radius = 30", "radius = -30"))
+    argv = [a.format(dir=tmp_path, bad=bad, scene=scene_file) for a in args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "Traceback" not in err[0]
+
+
+def test_console_command_and_help():
+    r = subprocess.run([sys.executable, "-m", "crossview", "simulate", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "example:" in r.stdout and "crossview simulate examples/seed.toml" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "crossview", "simulate"], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr

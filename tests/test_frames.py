@@ -1,0 +1,112 @@
+"""Frame conventions (docs/conventions.md) and pose round trips."""
+
+import numpy as np
+import pytest
+
+import crossview as cv
+from conftest import spherical_sensor
+
+
+def test_spherical_equations_and_pixel_centres():
+    dev = cv.SphericalDevice(4, 6, (-12.0, 12.0), (-15.0, 15.0))
+    # Pixel centres: the field is split into equal cells; samples at their centres.
+    assert np.allclose(np.degrees(dev.alphas), [-9, -3, 3, 9])
+    assert np.allclose(np.degrees(dev.betas), [-12.5, -7.5, -2.5, 2.5, 7.5, 12.5])
+    d = dev.directions()
+    a, b = dev.alphas[:, None], dev.betas[None, :]
+    # The seed's equations 11.9-11.11 for r = 1.
+    assert np.allclose(d[..., 0], np.sin(b) * np.cos(a))
+    assert np.allclose(d[..., 1], np.sin(a))
+    assert np.allclose(d[..., 2], np.cos(b) * np.cos(a))
+    assert np.allclose(np.linalg.norm(d, axis=-1), 1)
+    # Rows run towards device +y (image down), columns towards +x (image right).
+    assert np.all(np.diff(d[:, 0, 1]) > 0) and np.all(np.diff(d[0, :, 0]) > 0)
+
+
+def test_pinhole_pixel_centres_and_depth():
+    dev = cv.PinholeDevice.from_fov(3, 5, fov_x=90.0)
+    assert dev.cx == 2.0 and dev.cy == 1.0
+    # The field of view spans the outer edges of the edge pixels.
+    assert np.isclose(dev.fx, 2.5)
+    d = dev.directions()
+    assert np.allclose(d[1, 2], [0, 0, 1])  # the centre pixel looks along the boresight
+    assert d[1, 4, 0] > 0 and d[2, 2, 1] > 0  # +x right, +y down
+    ranges = np.full((3, 5), 10.0, np.float32)
+    view = cv.RangeImage(ranges, dev, cv.Pose.identity())
+    assert np.allclose(view.depth(), 10.0 * d[..., 2])
+    assert np.allclose(view.points()[..., 2], view.depth())
+
+
+def test_look_at_frame_is_right_handed_and_looks_at_target():
+    p, target = np.array([0.0, 281.91, 122.61]), np.array([0.0, 0.0, 20.0])
+    R = cv.look_at_rotation(p, target, [0, 0, 1])
+    assert np.allclose(R.T @ R, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+    assert np.allclose(R[:, 2], (target - p) / np.linalg.norm(target - p))
+    # Device -y (image up) points upward in the world; device x is horizontal.
+    assert R[2, 1] < 0 and np.isclose(R[2, 0], 0)
+
+
+def test_seed_view1_sees_the_object_upright_in_the_middle(seed_scene):
+    view = seed_scene.scan_sensor(seed_scene.sensors[0])
+    rows = np.where(view.valid.any(axis=1))[0]
+    cols = np.where(view.valid.any(axis=0))[0]
+    # Symmetric about the middle column (the scene is symmetric about x = 0).
+    assert abs((cols[0] + cols[-1]) / 2 - 255.5) < 1.5
+    # The top of the cone (z = 60) is in the upper rows: its points have higher z.
+    P = view.points("model")
+    top_row, bottom_row = rows[0] + 2, rows[-1] - 2
+    assert np.nanmean(P[top_row, :, 2]) > np.nanmean(P[bottom_row, :, 2])
+    # The cone's tip plane is z = 60: all model points lie inside the solid's box.
+    lo, hi = seed_scene.solid.bounds
+    pts = P[view.valid]
+    assert np.all(pts >= lo - 1e-3) and np.all(pts <= hi + 1e-3)
+
+
+def test_points_device_and_model_agree_with_pose():
+    sensor = spherical_sensor([100.0, -200.0, 50.0], [0, 0, 0])
+    view = cv.Scene([("b", cv.sphere([0, 0, 0], 40))], [sensor]).scan()[0]
+    x = view.points("device")
+    X = view.points("model")
+    ok = view.valid
+    assert np.allclose(X[ok], x[ok] @ sensor.pose.rotation.T + sensor.pose.translation)
+    assert np.allclose(sensor.pose.apply_inverse(X[ok]), x[ok])
+    assert np.all(np.isnan(X[~ok]))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pose_round_trips(seed):
+    rng = np.random.default_rng(seed)
+    from scipy.spatial.transform import Rotation
+
+    A = cv.Pose(Rotation.random(random_state=seed).as_matrix(), rng.normal(size=3) * 100)
+    B = cv.Pose(Rotation.random(random_state=seed + 100).as_matrix(), rng.normal(size=3) * 100)
+    pts = rng.normal(size=(50, 3)) * 50
+    assert np.allclose(A.apply_inverse(A.apply(pts)), pts)
+    assert np.allclose(A.inverse().apply(A.apply(pts)), pts)
+    assert np.allclose(A.compose(B).apply(pts), A.apply(B.apply(pts)))
+    assert np.allclose(cv.Pose.from_matrix(A.matrix).matrix, A.matrix)
+    assert cv.Pose.from_dict(A.to_dict()) == A
+
+
+def test_rigid_motion_of_scene_and_sensor_together_moves_points_rigidly():
+    from scipy.spatial.transform import Rotation
+
+    solid = cv.cone([0, 0, 0], [0, 0, 1], 60, 40, 20) | cv.box([0, 0, 10], [100, 60, 20])
+    sensor = spherical_sensor([0.0, 281.91, 122.61], [0, 0, 20], rows=64, cols=64, alpha=(-12, 12), beta=(-14, 14))
+    M = cv.Pose(Rotation.from_euler("xyz", [20, -35, 70], degrees=True).as_matrix(), [12.0, -40.0, 7.5])
+    moved_sensor = cv.Sensor("s", sensor.device, M.compose(sensor.pose))
+    a = cv.Scene([("o", solid)], [sensor]).scan()[0]
+    b = cv.Scene([("o", solid.transformed(M.matrix))], [moved_sensor]).scan()[0]
+    ok = a.valid & b.valid
+    assert ok.sum() > 0.95 * a.valid.sum()
+    assert np.allclose(a.ranges[ok], b.ranges[ok], rtol=1e-5)
+    assert np.allclose(M.apply(a.points("model")[ok]), b.points("model")[ok], atol=1e-3)
+
+
+def test_non_rigid_pose_is_rejected():
+    with pytest.raises(cv.InputError, match="not a proper rotation"):
+        cv.Pose(np.diag([1.0, 1.0, -1.0]), [0, 0, 0])
+    with pytest.raises(cv.InputError, match="not a proper rotation"):
+        cv.Pose(np.eye(3) * 1.01, [0, 0, 0])
+    with pytest.raises(cv.InputError, match="finite"):
+        cv.Pose(np.eye(3), [0, np.nan, 0])
