@@ -16,12 +16,23 @@ def surface_deviation(solid, distance):
     return np.abs(distance(pts)).max()
 
 
+def _cone_side_distance(p, r0, r1, h):
+    """Distance to the lateral surface of a truncated cone about +z (end faces count as 0)."""
+    rho, z = np.hypot(p[:, 0], p[:, 1]), p[:, 2]
+    side = np.array([r1 - r0, h]) / np.hypot(r1 - r0, h)
+    normal = np.array([side[1], -side[0]])
+    d = (rho - r0) * normal[0] + z * normal[1]
+    on_end = (np.abs(z) < 1e-9) | (np.abs(z - h) < 1e-9)
+    return np.where(on_end, 0.0, d)
+
+
 @pytest.mark.parametrize("make,size,dist", [
     (lambda: cv.sphere([1, 2, 3], 50), 100, lambda p: np.linalg.norm(p - [1, 2, 3], axis=1) - 50),
     (lambda: cv.torus([0, 0, 0], [0, 0, 1], 40, 10), 100,
      lambda p: np.hypot(np.hypot(p[:, 0], p[:, 1]) - 40, p[:, 2]) - 10),
     (lambda: cv.cylinder([0, 0, 0], [0, 0, 1], 30, 45), 90,
      lambda p: np.where((p[:, 2] > 1e-9) & (p[:, 2] < 30 - 1e-9), np.hypot(p[:, 0], p[:, 1]) - 45, 0.0)),
+    (lambda: cv.cone([0, 0, 0], [0, 0, 1], 60, 40, 20), 80, lambda p: _cone_side_distance(p, 40, 20, 60)),
 ])
 def test_tessellation_error_under_1e4_of_size(make, size, dist):
     solid = make()

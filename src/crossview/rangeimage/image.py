@@ -64,7 +64,9 @@ class RangeImage:
         if not isinstance(units, str) or not units:
             raise InputError(f"units: expected a unit name such as 'mm', got {units!r}")
         r = np.ascontiguousarray(r, dtype=np.float32)
-        if np.any(r[np.isfinite(r)] <= 0) or np.any(np.isinf(r)):
+        # min/max propagate NaN, fmin/fmax skip it: one pass each, no temporaries.
+        lo, hi = np.fmin.reduce(r, axis=None), np.fmax.reduce(r, axis=None)
+        if (np.isfinite(lo) and lo <= 0) or np.isinf(lo) or np.isinf(hi):
             raise InputError("ranges: must be positive and finite, or NaN for no return")
         r.setflags(write=False)
         self.ranges = r

@@ -136,8 +136,7 @@ class RBuffer:
                         ranges, ids, inc)
 
         if self.threads > 1 and len(chunks) > 1:
-            with ThreadPoolExecutor(self.threads) as pool:
-                list(pool.map(work, chunks))
+            list(_pool(self.threads).map(work, chunks))
         else:
             for c in chunks:
                 work(c)
@@ -172,6 +171,17 @@ def _beam_tiles(device: DeviceModel):
     return _TILE_CACHE[key]
 
 
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """A long-lived pool per thread count: starting threads for every view costs more than it should."""
+    pool = _POOLS.get(threads)
+    if pool is None:
+        pool = _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="crossview-rbuffer")
+    return pool
+
+
 #: Above this many objects, culling uses one hull around all of them.
 _MAX_HULLS = 16  # also the width of the cull kernel's per-tile bit set (< 64)
 #: Directions of the polygon that bounds each object's silhouette (a 16-sided k-DOP).
@@ -182,8 +192,11 @@ _MAX_CULL_ANGLE = np.radians(80.0)
 
 
 def _hull_vertices(v: np.ndarray) -> np.ndarray:
+    """Points whose silhouette is the object's: the convex hull's vertices, or all for small meshes."""
     from scipy.spatial import ConvexHull, QhullError
 
+    if len(v) <= 2000:  # projecting them all per view is cheaper than qhull once
+        return v
     try:
         return v[ConvexHull(v).vertices]
     except (QhullError, ValueError):  # flat or degenerate: every vertex bounds it

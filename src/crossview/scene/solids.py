@@ -45,12 +45,13 @@ class Solid:
     Lengths are in the scene's units.
     """
 
-    __slots__ = ("_m",)
+    __slots__ = ("_m", "_tri")
 
     def __init__(self, manifold: mf.Manifold):
         if manifold.status() != mf.Error.NoError:
             raise GeometryError(f"solid: manifold3d reports {manifold.status().name}")
         self._m = manifold
+        self._tri = None
 
     @property
     def manifold(self) -> mf.Manifold:
@@ -83,9 +84,15 @@ class Solid:
         return int(self._m.num_tri())
 
     def triangles(self) -> tuple[np.ndarray, np.ndarray]:
-        """The tessellation: vertices (V, 3) float64 and faces (F, 3) int64, outward CCW."""
-        m = self._m.to_mesh64()
-        return np.asarray(m.vert_properties, float)[:, :3].copy(), np.asarray(m.tri_verts, np.int64).copy()
+        """The tessellation: vertices (V, 3) float64 and faces (F, 3) int64, outward CCW (read-only)."""
+        if self._tri is None:
+            m = self._m.to_mesh64()
+            v = np.ascontiguousarray(np.asarray(m.vert_properties, float)[:, :3])
+            f = np.ascontiguousarray(np.asarray(m.tri_verts, np.int64))
+            v.setflags(write=False)
+            f.setflags(write=False)
+            self._tri = (v, f)
+        return self._tri
 
     def to_trimesh(self):
         import trimesh
