@@ -60,20 +60,25 @@ class Plane:
             if u.shape != (3,) or np.linalg.norm(u) < 1e-12:
                 raise InputError(f"plane u: must be a 3-vector not parallel to the normal, got {self.u!r}")
             u = u / np.linalg.norm(u)
-        for a in (o, n, u):
+        v = np.cross(n, u)
+        uv = np.stack([u, v])  # (2, 3): rows u, v
+        for a in (o, n, u, v, uv):
             a.setflags(write=False)
         object.__setattr__(self, "origin", o)
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "u", u)
+        object.__setattr__(self, "_v", v)
+        object.__setattr__(self, "_uv", uv)
 
     @property
     def v(self) -> np.ndarray:
-        return np.cross(self.normal, self.u)
+        """(3,) float64: second in-plane axis, normal x u."""
+        return self._v
 
     @property
     def frame(self) -> np.ndarray:
         """(3, 3) float64 rotation whose columns are u, v, normal."""
-        return np.column_stack([self.u, self.v, self.normal])
+        return np.column_stack([self.u, self._v, self.normal])
 
     @property
     def offset(self) -> float:
@@ -86,13 +91,11 @@ class Plane:
 
     def to_2d(self, points) -> np.ndarray:
         """(..., 3) model points to (..., 2) plane coordinates (projection onto the plane)."""
-        d = np.asarray(points, float) - self.origin
-        return np.stack([d @ self.u, d @ self.v], axis=-1)
+        return (np.asarray(points, float) - self.origin) @ self._uv.T
 
     def to_3d(self, points2d) -> np.ndarray:
         """(..., 2) plane coordinates to (..., 3) model points."""
-        p = np.asarray(points2d, float)
-        return self.origin + p[..., :1] * self.u + p[..., 1:2] * self.v
+        return self.origin + np.asarray(points2d, float) @ self._uv
 
     def __repr__(self):
         return f"Plane(origin={self.origin.tolist()}, normal={self.normal.tolist()})"

@@ -1,0 +1,455 @@
+"""Numba kernels of the device-frame extraction: one pass over the pixels, then tracing.
+
+Conventions of every kernel here (no checks: the public function checks):
+
+- A pixel's sample height above a plane family's reference is
+  ``f = r * (n . u) + c0`` (r its range, u its unit beam, n the family's
+  normal in the device frame); ``levels`` (K,) float64, sorted ascending,
+  are the planes' heights on that scale.
+- A sample is *above* level k when ``f > levels[k] + eps_rel * r`` (the tie
+  rule: a sample on the plane, to within a few float32 ulps of its range,
+  counts as below it). ``band = #levels it is above``, or -1 for no return;
+  the levels crossing a cell are then ``min(band) .. max(band) - 1`` of its
+  corners.
+- A cell (i, j) has corners a = (i, j), b = (i, j+1), c = (i+1, j+1),
+  d = (i+1, j); it is usable when its four samples are valid and none of its
+  four edges is a jump edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ._tables import SEGMENTS
+
+# End reasons, as stored in the kernels' output.
+CLOSED, BORDER, MISSING, JUMP, BOUND = 0, 1, 2, 3, 4
+REASONS = ("closed", "border", "missing", "jump", "bound")
+
+# Neighbour across edge e: (d_row, d_col, the same edge seen from the neighbour).
+_NB = np.array([[-1, 0, 2], [0, 1, 3], [1, 0, 0], [0, -1, 1]], np.int64)
+
+
+@njit(cache=True)
+def band_field(r, dx, dy, dz, n, c0, levels_ext, lut, lut_lo, lut_w, eps_rel, tile_mask, tile, band):
+    """band[i, j] = number of levels the sample lies above (-1 = no return), on the marked tiles.
+
+    dx, dy, dz (H, W) float32: the beams' components (kept apart so the loop
+    vectorises); levels_ext (K + 1,) the sorted levels and +inf; lut[b] the
+    first level at or above ``lut_lo + b * lut_w``, with ``lut_w`` no larger
+    than the smallest gap between levels, so one comparison finishes the search.
+    """
+    H, W = r.shape
+    TH, TW = tile_mask.shape
+    top = lut.shape[0] - 1
+    n0, n1, n2 = n[0], n[1], n[2]
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    ri = np.float64(r[i, j])
+                    x = ri * (n0 * dx[i, j] + n1 * dy[i, j] + n2 * dz[i, j]) + c0 - eps_rel * ri
+                    q = (x - lut_lo) / lut_w
+                    b = 0 if not (q > 0.0) else (top if q >= top else int(q))
+                    k = lut[b]
+                    k += 1 if levels_ext[k] < x else 0
+                    band[i, j] = k if ri > 0.0 else -1
+
+
+@njit(cache=True)
+def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, tile_mask, tile, band):
+    """band_field for evenly spaced levels ``first + k / inv_step``: pure arithmetic, vectorises.
+
+    The number of levels below x is ``clip(ceil((x - first) * inv_step), 0, count)``.
+    """
+    H, W = r.shape
+    TH, TW = tile_mask.shape
+    n0, n1, n2 = n[0], n[1], n[2]
+    top = np.float64(count)
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    ri = np.float64(r[i, j])
+                    x = ri * (n0 * dx[i, j] + n1 * dy[i, j] + n2 * dz[i, j]) + c0 - eps_rel * ri
+                    q = min(max(np.ceil((x - first) * inv_step), 0.0), top)
+                    band[i, j] = np.int32(q) if ri > 0.0 else -1
+
+
+@njit(cache=True)
+def candidate_cells(band, tile_mask, tile, out):
+    """out[cell] = 1 where the four corners' bands differ and all are valid (a vectorisable pass)."""
+    H, W = band.shape
+    TH, TW = tile_mask.shape
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min((ti + 1) * tile, H - 1)):
+                for j in range(tj * tile, min((tj + 1) * tile, W - 1)):
+                    ba = band[i, j]
+                    bb = band[i, j + 1]
+                    bc = band[i + 1, j + 1]
+                    bd = band[i + 1, j]
+                    lo = min(min(ba, bb), min(bc, bd))
+                    hi = max(max(ba, bb), max(bc, bd))
+                    out[i * (W - 1) + j] = (lo != hi) & (lo >= 0)
+
+
+@njit(cache=True)
+def clear_tiles(tile_mask, tile, band):
+    H, W = band.shape
+    TH, TW = tile_mask.shape
+    for ti in range(TH):
+        for tj in range(TW):
+            if tile_mask[ti, tj]:
+                for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                    for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                        band[i, j] = -1
+
+
+@njit(cache=True, inline="always")
+def _is_jump(r, i0, j0, i1, j1, angle, tan_max, slack):
+    ra = r[i0, j0]
+    rb = r[i1, j1]
+    return abs(ra - rb) > min(ra, rb) * angle * tan_max + slack
+
+
+@njit(cache=True, inline="always")
+def _cell_state(r, ang_h, ang_v, tan_max, slack, blocked, i, j):
+    """0 usable, MISSING if a corner has no return, JUMP if an edge is a jump edge.
+
+    ``blocked`` (H, W) bool marks pixels on jump edges found by other means
+    (a Laplacian map); a (1, 1) array means none.
+    """
+    if not (r[i, j] > 0 and r[i, j + 1] > 0 and r[i + 1, j + 1] > 0 and r[i + 1, j] > 0):
+        return MISSING
+    if blocked.shape[0] > 1 and (blocked[i, j] or blocked[i, j + 1] or blocked[i + 1, j + 1]
+                                 or blocked[i + 1, j]):
+        return JUMP
+    if (_is_jump(r, i, j, i, j + 1, ang_h[i, j], tan_max, slack)
+            or _is_jump(r, i + 1, j, i + 1, j + 1, ang_h[i + 1, j], tan_max, slack)
+            or _is_jump(r, i, j, i + 1, j, ang_v[i, j], tan_max, slack)
+            or _is_jump(r, i, j + 1, i + 1, j + 1, ang_v[i, j + 1], tan_max, slack)):
+        return JUMP
+    return 0
+
+
+@njit(cache=True)
+def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates):
+    """Pass 1: of the candidate cells (sorted flat ids), the usable ones, with their level ranges.
+
+    Returns (rows (M,), cols (M,), k0 (M,), count (M,), row_start (H,)) int64;
+    active cells are sorted row-major, row i's are ``row_start[i]:row_start[i + 1]``.
+    """
+    # Hot loop: written out by hand, since numba calls with many array arguments cost ~100 ns each.
+    H, W = band.shape
+    m_all = candidates.shape[0]
+    rows = np.empty(m_all, np.int64)
+    cols = np.empty(m_all, np.int64)
+    k0s = np.empty(m_all, np.int64)
+    counts = np.empty(m_all, np.int64)
+    row_start = np.zeros(H, np.int64)
+    use_blocked = blocked.shape[0] > 1
+    m = 0
+    w1 = W - 1
+    i = 0
+    row_end = w1
+    for q in range(m_all):
+        cid = candidates[q]
+        while cid >= row_end:  # candidates are sorted: step rows instead of dividing
+            i += 1
+            row_end += w1
+        j = cid - (row_end - w1)
+        ra = r[i, j]
+        rb = r[i, j + 1]
+        rc = r[i + 1, j + 1]
+        rd = r[i + 1, j]
+        if not (ra > 0 and rb > 0 and rc > 0 and rd > 0):
+            continue
+        if use_blocked and (blocked[i, j] or blocked[i, j + 1] or blocked[i + 1, j + 1] or blocked[i + 1, j]):
+            continue
+        if abs(ra - rb) > min(ra, rb) * ang_h[i, j] * tan_max + slack:
+            continue
+        if abs(rd - rc) > min(rd, rc) * ang_h[i + 1, j] * tan_max + slack:
+            continue
+        if abs(ra - rd) > min(ra, rd) * ang_v[i, j] * tan_max + slack:
+            continue
+        if abs(rb - rc) > min(rb, rc) * ang_v[i, j + 1] * tan_max + slack:
+            continue
+        ba = band[i, j]
+        bb = band[i, j + 1]
+        bc = band[i + 1, j + 1]
+        bd = band[i + 1, j]
+        lo = min(min(ba, bb), min(bc, bd))
+        hi = max(max(ba, bb), max(bc, bd))
+        rows[m] = i
+        cols[m] = j
+        k0s[m] = lo
+        counts[m] = hi - lo
+        row_start[i + 1] += 1
+        m += 1
+    for i in range(1, H):
+        row_start[i] += row_start[i - 1]
+    return rows[:m], cols[:m], k0s[:m], counts[:m], row_start
+
+
+@njit(cache=True)
+def _grow(a, cap):
+    out = np.empty(cap, a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@njit(cache=True, inline="always")
+def _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj):
+    H, W = r.shape
+    if ni < 0 or nj < 0 or ni >= H - 1 or nj >= W - 1:
+        return BORDER
+    s = _cell_state(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj)
+    return s if s != 0 else BOUND
+
+
+@njit(cache=True)
+def _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i, j, L):
+    """1 if the mean of a saddle cell's four samples lies above level L (rare: called for saddles only)."""
+    fm = 0.0
+    rm = 0.0
+    for (a, b) in ((i, j), (i, j + 1), (i + 1, j + 1), (i + 1, j)):
+        ra = np.float64(r[a, b])
+        fm += ra * (n[0] * dx[a, b] + n[1] * dy[a, b] + n[2] * dz[a, b]) + c0
+        rm += ra
+    return 1 if 0.25 * fm > L + eps_rel * 0.25 * rm else 0
+
+
+@njit(cache=True)
+def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, slack, blocked, levels,
+                 rows, cols, k0s, counts, row_start):
+    """Pass 2: follow every crossing segment into ordered polylines.
+
+    Returns
+    -------
+    pts (P, 3) float64 device points; pix (P, 2) float64 (row, col) sub-pixel
+    positions; rng (P,) float64 interpolated ranges; offsets (C + 1,) int64;
+    level (C,) int64 sorted-level index; closed (C,) bool; reasons (C, 2) int8
+    (start, end; CLOSED for closed curves).
+
+    Notes
+    -----
+    The walk is written out in one function on purpose: numba calls that pass
+    many arrays cost about 100 ns each, which would dominate the tracing.
+    """
+    H, W = band.shape
+    M = rows.shape[0]
+    starts = np.empty(M + 1, np.int64)
+    starts[0] = 0
+    for a in range(M):
+        starts[a + 1] = starts[a] + counts[a]
+    n_entries = starts[M]
+    visited = np.zeros(2 * n_entries, np.bool_)
+    # Crossings found by the walk, as (cell row, cell col, edge, level); points come after.
+    cap = 4 * n_entries + 16
+    rec = np.empty((cap, 4), np.int64)
+    offsets = np.empty(n_entries + 1, np.int64)
+    level = np.empty(n_entries, np.int64)
+    closed = np.empty(n_entries, np.bool_)
+    reasons = np.empty((n_entries, 2), np.int8)
+    n_rec = 0
+    n_cur = 0
+    offsets[0] = 0
+    limit = 2 * n_entries + 2
+    n_rows = row_start.shape[0]
+    for a0 in range(M):
+        i0 = rows[a0]
+        j0 = cols[a0]
+        for k in range(k0s[a0], k0s[a0] + counts[a0]):
+            L = levels[k]
+            for s0 in range(2):
+                if visited[2 * (starts[a0] + k - k0s[a0]) + s0]:
+                    continue
+                case0 = ((k < band[i0, j0]) | ((k < band[i0, j0 + 1]) << 1)
+                         | ((k < band[i0 + 1, j0 + 1]) << 2) | ((k < band[i0 + 1, j0]) << 3))
+                cen0 = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i0, j0, L) if case0 == 5 or case0 == 10 else 0
+                if SEGMENTS[case0, cen0, s0, 0] < 0:
+                    continue
+                # Walk backwards (direction 0) to the chain's start, then forwards (1) emitting.
+                is_closed = False
+                start_reason = CLOSED
+                end_reason = CLOSED
+                ci, cj, cs, cse, cen = i0, j0, s0, case0, cen0
+                si, sj, ss = i0, j0, s0
+                for direction in range(2):
+                    if direction == 1:
+                        si, sj, ss = ci, cj, cs
+                    for _ in range(limit):
+                        if direction == 1:
+                            # mark and record the entry crossing of this segment
+                            lo = row_start[ci]
+                            hi = row_start[ci + 1] if ci + 1 < n_rows else M
+                            while lo < hi:
+                                mid = (lo + hi) >> 1
+                                if cols[mid] < cj:
+                                    lo = mid + 1
+                                else:
+                                    hi = mid
+                            visited[2 * (starts[lo] + k - k0s[lo]) + cs] = True
+                            rec[n_rec, 0] = ci
+                            rec[n_rec, 1] = cj
+                            rec[n_rec, 2] = SEGMENTS[cse, cen, cs, 0]
+                            rec[n_rec, 3] = k
+                            n_rec += 1
+                        e = SEGMENTS[cse, cen, cs, 0 if direction == 0 else 1]
+                        ni = ci + _NB[e, 0]
+                        nj = cj + _NB[e, 1]
+                        ne = _NB[e, 2]
+                        # is the neighbour an active cell crossed by level k?
+                        found = False
+                        if 0 <= ni < H - 1 and 0 <= nj < W - 1:
+                            lo = row_start[ni]
+                            hi = row_start[ni + 1] if ni + 1 < n_rows else M
+                            while lo < hi:
+                                mid = (lo + hi) >> 1
+                                if cols[mid] < nj:
+                                    lo = mid + 1
+                                else:
+                                    hi = mid
+                            end = row_start[ni + 1] if ni + 1 < n_rows else M
+                            if lo < end and cols[lo] == nj and k0s[lo] <= k < k0s[lo] + counts[lo]:
+                                found = True
+                        if not found:
+                            reason = _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj)
+                            if direction == 0:
+                                start_reason = reason
+                            else:
+                                end_reason = reason
+                                rec[n_rec, 0] = ci
+                                rec[n_rec, 1] = cj
+                                rec[n_rec, 2] = e
+                                rec[n_rec, 3] = k
+                                n_rec += 1
+                            break
+                        nse = ((k < band[ni, nj]) | ((k < band[ni, nj + 1]) << 1)
+                               | ((k < band[ni + 1, nj + 1]) << 2) | ((k < band[ni + 1, nj]) << 3))
+                        ncen = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, ni, nj, L) if nse == 5 or nse == 10 else 0
+                        # the neighbour's segment that continues through the shared edge
+                        ns = 0 if SEGMENTS[nse, ncen, 0, 1 if direction == 0 else 0] == ne else 1
+                        if direction == 0 and ni == i0 and nj == j0 and ns == s0:
+                            is_closed = True
+                            break
+                        if direction == 1 and is_closed and ni == si and nj == sj and ns == ss:
+                            break
+                        ci, cj, cs, cse, cen = ni, nj, ns, nse, ncen
+                level[n_cur] = k
+                closed[n_cur] = is_closed
+                reasons[n_cur, 0] = start_reason
+                reasons[n_cur, 1] = end_reason
+                n_cur += 1
+                offsets[n_cur] = n_rec
+    pts, pix, rng = _crossing_points(rec[:n_rec], r, dx, dy, dz, n, c0, levels)
+    return pts, pix, rng, offsets[: n_cur + 1], level[:n_cur], closed[:n_cur], reasons[:n_cur]
+
+
+@njit(cache=True)
+def _crossing_points(rec, r, dx, dy, dz, n, c0, levels):
+    """Sub-pixel crossing of each (cell row, cell col, edge, level) record, on the chord of its edge."""
+    m = rec.shape[0]
+    pts = np.empty((m, 3))
+    pix = np.empty((m, 2))
+    rng = np.empty(m)
+    n0, n1, n2 = n[0], n[1], n[2]
+    for q in range(m):
+        i = rec[q, 0]
+        j = rec[q, 1]
+        e = rec[q, 2]
+        L = levels[rec[q, 3]]
+        # edge e joins pixels p -> q: 0 top (a-b), 1 right (b-c), 2 bottom (d-c), 3 left (a-d)
+        pi = i + (1 if e == 2 else 0)
+        pj = j + (1 if e == 1 else 0)
+        qi = i + (0 if e == 0 else 1)
+        qj = j + (0 if e == 3 else 1)
+        rp = np.float64(r[pi, pj])
+        rq = np.float64(r[qi, qj])
+        fp = rp * (n0 * dx[pi, pj] + n1 * dy[pi, pj] + n2 * dz[pi, pj]) + c0
+        fq = rq * (n0 * dx[qi, qj] + n1 * dy[qi, qj] + n2 * dz[qi, qj]) + c0
+        lam = (L - fp) / (fq - fp) if fq != fp else 0.5
+        lam = min(max(lam, 0.0), 1.0)
+        # On the chord between the two samples: on the plane, since f is linear in the point.
+        pts[q, 0] = (1.0 - lam) * rp * dx[pi, pj] + lam * rq * dx[qi, qj]
+        pts[q, 1] = (1.0 - lam) * rp * dy[pi, pj] + lam * rq * dy[qi, qj]
+        pts[q, 2] = (1.0 - lam) * rp * dz[pi, pj] + lam * rq * dz[qi, qj]
+        pix[q, 0] = pi + lam * (qi - pi)
+        pix[q, 1] = pj + lam * (qj - pj)
+        rng[q] = (1.0 - lam) * rp + lam * rq
+    return pts, pix, rng
+
+
+@njit(cache=True)
+def orientation_signs(pts, offsets, closed, normals):
+    """Per curve: +1 if the material lies to the left seen from +normal, else -1.
+
+    Material lies just beyond the surface along each beam, so the side is the
+    sign of (normal x tangent) . beam, summed over the curve's segments.
+    normals (C, 3) are the curve planes' normals in the device frame.
+    """
+    C = offsets.shape[0] - 1
+    out = np.ones(C, np.int8)
+    for c in range(C):
+        a, b = offsets[c], offsets[c + 1]
+        m = b - a
+        if m < 2:
+            continue
+        segs = m if closed[c] else m - 1
+        total = 0.0
+        nx, ny, nz = normals[c, 0], normals[c, 1], normals[c, 2]
+        for s in range(segs):
+            p = a + s
+            q = p + 1 if s + 1 < m else a  # the closing segment of a closed curve
+            tx = pts[q, 0] - pts[p, 0]
+            ty = pts[q, 1] - pts[p, 1]
+            tz = pts[q, 2] - pts[p, 2]
+            lx = ny * tz - nz * ty
+            ly = nz * tx - nx * tz
+            lz = nx * ty - ny * tx
+            mx = 0.5 * (pts[p, 0] + pts[q, 0])
+            my = 0.5 * (pts[p, 1] + pts[q, 1])
+            mz = 0.5 * (pts[p, 2] + pts[q, 2])
+            norm = np.sqrt(mx * mx + my * my + mz * mz)
+            if norm > 0:
+                total += (lx * mx + ly * my + lz * mz) / norm
+        out[c] = 1 if total >= 0 else -1
+    return out
+
+
+@njit(cache=True)
+def tile_spheres(r, tile_axes, tile_halfsin, tile, centres, radii):
+    """Per tile (its pixels plus one more row and column): a sphere holding its device points.
+
+    A point rho * u with rho in [rmin, rmax] and u within the tile's cone lies
+    within ``rmax * 2 sin(theta / 2) + (rmax - rmin) / 2`` of ``axis * (rmin + rmax) / 2``.
+    Tiles without returns get radius -1.
+    """
+    H, W = r.shape
+    TH, TW = radii.shape
+    for ti in range(TH):
+        for tj in range(TW):
+            lo = np.inf
+            hi = -np.inf
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    v = r[i, j]
+                    if v < lo:
+                        lo = v
+                    if v > hi:
+                        hi = v
+            if not (hi >= lo):
+                radii[ti, tj] = -1.0
+                continue
+            m = 0.5 * (lo + hi)
+            for a in range(3):
+                centres[ti, tj, a] = tile_axes[ti, tj, a] * m
+            radii[ti, tj] = hi * 2.0 * tile_halfsin[ti, tj] + 0.5 * (hi - lo)

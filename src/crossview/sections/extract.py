@@ -1,0 +1,326 @@
+"""Cross-section curves from one range image, found in the device frame.
+
+The range data stay in their 2-D array; each plane becomes a field over the
+same pixels and the curve runs where the object's samples cross it, at
+sub-pixel precision. Only the solved curve points are transformed to the
+modeling frame. See ../shared/notes/device-frame-math.md and
+docs/sections.md for the algebra.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import Plane
+from ..rangeimage import RangeImage
+from . import _kernels as K
+from .curves import Curve, Sections
+from .planes import ParallelPlanes, PlaneFamily
+
+__all__ = ["extract_sections", "DEFAULT_MAX_INCIDENCE"]
+
+#: Neighbouring samples farther apart in range than ``r * dtheta * tan(max_incidence)``
+#: lie on different surfaces (a jump edge). Degrees.
+DEFAULT_MAX_INCIDENCE = 85.0
+#: Tile edge (pixels) for restricting non-parallel planes to the pixels near them.
+_TILE = 16
+#: Samples within this fraction of their range (8 float32 ulps) of a plane count as on it.
+_EPS_REL = 8.0 * float(np.finfo(np.float32).eps)
+
+
+def extract_sections(view: RangeImage, planes, *, max_incidence: float = DEFAULT_MAX_INCIDENCE,
+                     jump_slack: float | None = None, jump_edges=None) -> Sections:
+    """Curve sections of one range image on every plane of a family.
+
+    Parameters
+    ----------
+    view : RangeImage
+        Ranges (H, W) float32 in ``view.units``; NaN = no return.
+    planes : ParallelPlanes, GuidePlanes, RadialPlanes, Plane or sequence of Plane
+        The cross-section planes, in the modeling frame.
+    max_incidence : float, degrees
+        Steepest surface accepted between neighbouring samples: two neighbours
+        whose ranges differ by more than ``r * dtheta * tan(max_incidence) +
+        jump_slack`` are across a jump edge, and no curve joins them.
+    jump_slack : float, view units, optional
+        Allowance for range noise in the jump test. Default: 4.25 times the
+        noise sigma the view records (0 for a noise-free view).
+    jump_edges : (H, W) bool, optional
+        Pixels known to lie on jump edges (e.g. :func:`jump_edge_map`); no
+        curve passes through a cell touching one.
+
+    Returns
+    -------
+    Sections
+        ``sections[k]`` is plane k's list of :class:`Curve` (modeling-frame
+        points, plane coordinates, closed flag, end reasons).
+
+    Notes
+    -----
+    - A sample is above plane k when its signed height exceeds the plane's by
+      more than a few float32 ulps of range; a sample on the plane counts as
+      below. A plane containing a face of the object thus gives the section
+      just above that face, everywhere alike.
+    - Curves never cross a cell with a missing sample or a jump edge: they end
+      there, with end reason "missing" or "jump"; at the image border,
+      "border"; at a guide plane's radius, "bound".
+    - Orientation: material to the left, seen from the plane's +normal.
+    - Cost: for a parallel family one pass over the pixels plus the output;
+      for other families, per plane, only the tiles of pixels whose points
+      can lie near it.
+    """
+    if not isinstance(view, RangeImage):
+        raise InputError(f"view: expected a RangeImage, got {type(view).__name__}")
+    family = _as_family(planes)
+    if not (0 < max_incidence < 90):
+        raise InputError(f"max_incidence: must lie strictly between 0 and 90 degrees, got {max_incidence!r}")
+    if jump_slack is None:
+        jump_slack = _noise_slack(view)
+    elif not (jump_slack >= 0 and math.isfinite(jump_slack)):
+        raise InputError(f"jump_slack: must be a non-negative number, got {jump_slack!r}")
+    blocked = np.zeros((1, 1), np.bool_)
+    if jump_edges is not None:
+        blocked = np.ascontiguousarray(jump_edges, dtype=np.bool_)
+        if blocked.shape != view.shape:
+            raise InputError(f"jump_edges: shape {blocked.shape} differs from the view's {view.shape}")
+    H, W = view.shape
+    if H < 2 or W < 2:
+        raise InputError(f"view: needs at least 2 x 2 pixels, got {H} x {W}")
+    geo = _device_geometry(view.device)
+    r = view.ranges
+    tan_max = math.tan(math.radians(max_incidence))
+    R, t = view.pose.rotation, view.pose.translation
+    ctx = (r, geo, tan_max, float(jump_slack), blocked)
+    if isinstance(family, ParallelPlanes):
+        raw = _parallel(ctx, family, R, t)
+    else:
+        raw = _general(ctx, family, R, t)
+    return _assemble(view, family, raw, R, t)
+
+
+def _as_family(planes):
+    if isinstance(planes, PlaneFamily):
+        return planes
+    if isinstance(planes, Plane):
+        planes = [planes]
+    try:
+        items = list(planes)
+    except TypeError:
+        raise InputError(f"planes: expected a plane family or planes, got {type(planes).__name__}") from None
+    if not items or not all(isinstance(p, Plane) for p in items):
+        raise InputError("planes: expected a plane family, a Plane, or a non-empty sequence of Planes")
+    return _PlaneList(tuple(items))
+
+
+class _PlaneList(PlaneFamily):
+    kind = "planes"
+
+    def __init__(self, planes):
+        self.planes = planes
+
+    def to_dict(self):
+        return {"family": "planes", "planes": [{"origin": p.origin.tolist(), "normal": p.normal.tolist(),
+                                                "u": p.u.tolist()} for p in self.planes]}
+
+
+def _noise_slack(view: RangeImage) -> float:
+    n = view.noise
+    if n is None:
+        return 0.0
+    r = float(np.nanmax(view.ranges)) if view.valid.any() else 0.0
+    sigma = n.sigma + n.sigma_proportional * r + n.sigma_incidence * math.tan(math.radians(80.0))
+    return 4.25 * sigma + n.quantization
+
+
+@lru_cache(maxsize=8)
+def _device_geometry(device):
+    """Beams, neighbour angles and tile cones of a device model (cached: they never change)."""
+    d = np.ascontiguousarray(device.directions(), dtype=np.float64)
+    ang_h = (2 * np.arcsin(np.clip(np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1) / 2, 0, 1))).astype(np.float32)
+    ang_v = (2 * np.arcsin(np.clip(np.linalg.norm(d[1:] - d[:-1], axis=-1) / 2, 0, 1))).astype(np.float32)
+    H, W = device.shape
+    TH, TW = -(-(H - 1) // _TILE), -(-(W - 1) // _TILE)
+    axes = np.empty((TH, TW, 3))
+    halfsin = np.empty((TH, TW))
+    for ti in range(TH):
+        for tj in range(TW):
+            block = d[ti * _TILE: ti * _TILE + _TILE + 1, tj * _TILE: tj * _TILE + _TILE + 1].reshape(-1, 3)
+            a = block.mean(axis=0)
+            a /= np.linalg.norm(a)
+            cos = np.clip(block @ a, -1, 1).min()
+            theta = math.acos(cos)
+            axes[ti, tj] = a
+            halfsin[ti, tj] = math.sin(theta / 2) * (1 + 1e-9) + 1e-12
+    soa = tuple(np.ascontiguousarray(d[..., a], dtype=np.float32) for a in range(3))
+    for a in (d, ang_h, ang_v, axes, halfsin, *soa):
+        a.setflags(write=False)
+    return d, ang_h, ang_v, axes, halfsin, soa
+
+
+def _levels_lut(levels: np.ndarray):
+    """Bins no wider than the smallest gap between levels: each holds at most one level.
+
+    Levels closer than 1e-6 of their span are merged into one bin's reach by
+    the kernel's single extra comparison only when distinct; equal heights
+    (the same plane twice) are allowed and need no bin of their own.
+    """
+    lo, hi = float(levels[0]), float(levels[-1])
+    span = hi - lo
+    if span <= 0:
+        return np.zeros(1, np.int64), lo, 1.0
+    gaps = np.diff(levels)
+    gaps = gaps[gaps > 0]
+    w = float(gaps.min())
+    nbins = int(span / w) + 2
+    if nbins > 1 << 22:
+        raise InputError(f"planes: heights too close together for their span ({w:.3g} apart over {span:.3g})")
+    edges = lo + w * np.arange(nbins)
+    return np.searchsorted(levels, edges, side="left").astype(np.int64), lo, w
+
+
+def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
+    r, (dirs, ang_h, ang_v, _, _, soa), tan_max, slack, blocked = ctx
+    H, W = r.shape
+    step = _uniform_step(levels)
+    if step is not None:
+        K.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, tile_mask,
+                             tile, band)
+    else:
+        lut, lut_lo, lut_w = _levels_lut(levels)
+        levels_ext = np.append(levels, np.inf)
+        K.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, tile_mask, tile, band)
+    flags = np.zeros((H - 1) * (W - 1), np.bool_)
+    K.candidate_cells(band, tile_mask, tile, flags)
+    candidates = np.flatnonzero(flags)
+    rows, cols, k0s, counts, row_start = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked,
+                                                             candidates)
+    return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
+                          rows, cols, k0s, counts, row_start)
+
+
+def _uniform_step(levels: np.ndarray):
+    """The spacing of evenly spaced levels (to 1e-9 of it), 1.0 for a single level, else None."""
+    if len(levels) == 1:
+        return 1.0
+    d = np.diff(levels)
+    step = float(d.mean())
+    if step > 0 and np.all(np.abs(d - step) <= 1e-9 * step):
+        return step
+    return None
+
+
+def _parallel(ctx, family: ParallelPlanes, R, t):
+    """All planes in one pass: they are level sets of one height image s = N . (X - t)."""
+    r = ctx[0]
+    N = family.normal
+    n_dev = R.T @ N
+    # Plane k: N . X = N . origin + h_k, i.e. s = N . (origin - t) + h_k.
+    raw_levels = family.heights + float(N @ (family.origin - t))
+    order = np.argsort(raw_levels, kind="stable")
+    levels = np.ascontiguousarray(raw_levels[order])
+    band = np.empty(r.shape, np.int32)
+    out = _trace(ctx, n_dev, 0.0, levels, np.ones((1, 1), np.bool_), max(r.shape), band)
+    pts, pix, rng, offsets, level, closed, reasons = out
+    plane_of = order[level]
+    normals = np.ascontiguousarray(np.broadcast_to(n_dev, (len(plane_of), 3)))
+    return pts, pix, rng, offsets, plane_of, closed, reasons, normals
+
+
+def _general(ctx, family: PlaneFamily, R, t):
+    """Plane by plane, each over the tiles of pixels whose points can lie near it."""
+    r, (dirs, _, _, axes, halfsin, _), *_ = ctx
+    TH, TW = halfsin.shape
+    centres = np.zeros((TH, TW, 3))
+    radii = np.empty((TH, TW))
+    K.tile_spheres(r, axes, halfsin, _TILE, centres, radii)
+    band = np.full(r.shape, -1, np.int32)
+    zero = np.zeros(1)
+    top = float(np.nanmax(r)) if np.isfinite(r).any() else 1.0
+    parts = []
+    for k, plane in enumerate(family):
+        n_dev = R.T @ plane.normal
+        d = float(plane.normal @ (t - plane.origin))  # the plane is n . x + d = 0 in the device frame
+        near = (radii >= 0) & (np.abs(centres @ n_dev + d) <= radii + _EPS_REL * top)
+        if not near.any():
+            continue
+        mask = np.ascontiguousarray(near)
+        out = _trace(ctx, n_dev, d, zero, mask, _TILE, band)
+        K.clear_tiles(mask, _TILE, band)
+        if len(out[4]):
+            parts.append((k, n_dev, out))
+    if not parts:
+        e = np.empty((0, 3))
+        return (e, np.empty((0, 2)), np.empty(0), np.zeros(1, np.int64), np.empty(0, np.int64),
+                np.empty(0, bool), np.empty((0, 2), np.int8), e)
+    pts, pix, rng, offs, plane_of, closed, reasons, normals = [], [], [], [np.zeros(1, np.int64)], [], [], [], []
+    base = 0
+    for k, n_dev, (p, x, g, o, lev, c, rs) in parts:
+        pts.append(p)
+        pix.append(x)
+        rng.append(g)
+        offs.append(o[1:] + base)
+        base += len(p)
+        plane_of.append(np.full(len(c), k, np.int64))
+        closed.append(c)
+        reasons.append(rs)
+        normals.append(np.broadcast_to(n_dev, (len(c), 3)))
+    return (np.vstack(pts), np.vstack(pix), np.concatenate(rng), np.concatenate(offs), np.concatenate(plane_of),
+            np.concatenate(closed), np.vstack(reasons), np.ascontiguousarray(np.vstack(normals)))
+
+
+def _assemble(view, family, raw, R, t) -> Sections:
+    pts, pix, rng, offsets, plane_of, closed, reasons, normals = raw
+    signs = K.orientation_signs(pts, offsets, closed, normals)
+    X = pts @ R.T + t  # only the curve points ever reach the modeling frame
+    bounds = family.bounds
+    per_plane = [[] for _ in range(len(family))]
+    names = K.REASONS
+    for c in range(len(plane_of)):
+        a, b = int(offsets[c]), int(offsets[c + 1])
+        if b - a < 2:
+            continue
+        k = int(plane_of[c])
+        plane = family[k]
+        sl = slice(a, b) if signs[c] > 0 else slice(b - 1, a - 1 if a > 0 else None, -1)
+        ends = () if closed[c] else (names[reasons[c, 0]], names[reasons[c, 1]])[::int(signs[c])]
+        # The points lie on the plane to within the tie band (a few ulps of range): project them exactly.
+        Q = plane.to_2d(X[sl])
+        P = plane.to_3d(Q)
+        pieces = [(P, Q, pix[sl], rng[sl], bool(closed[c]), ends)]
+        if bounds is not None:
+            pieces = [q for piece in pieces for q in _cut_to_radius(piece, bounds[k])]
+        for P, Q, pxy, rr, is_closed, e in pieces:
+            if len(P) >= 2:
+                per_plane[k].append(Curve(P, Q, is_closed, e, k, pxy, rr, view.name))
+    return Sections(family, per_plane, view=view.name, units=view.units)
+
+
+def _cut_to_radius(piece, radius):
+    """Split a curve where it leaves the disc of ``radius`` about the plane origin (end reason "bound")."""
+    P, Q, pxy, rr, is_closed, ends = piece
+    inside = np.hypot(Q[:, 0], Q[:, 1]) <= radius
+    if inside.all():
+        return [piece]
+    if not inside.any():
+        return []
+    n = len(P)
+    if is_closed:
+        # Start the walk just after an outside point so that runs do not wrap around.
+        shift = int(np.flatnonzero(~inside)[0]) + 1
+        idx = (np.arange(n) + shift) % n
+        P, Q, pxy, rr, inside = P[idx], Q[idx], pxy[idx], rr[idx], inside[idx]
+        ends = ("bound", "bound")
+        first_end, last_end = "bound", "bound"
+    else:
+        first_end, last_end = ends
+    out = []
+    runs = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(np.int8), [0]])))
+    for s, e in zip(runs[::2], runs[1::2]):
+        start = first_end if s == 0 else "bound"
+        stop = last_end if e == n else "bound"
+        out.append((P[s:e], Q[s:e], pxy[s:e], rr[s:e], False, (start, stop)))
+    return out
