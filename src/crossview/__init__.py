@@ -9,17 +9,23 @@ Public API (see docs/):
 - sensors: :class:`Sensor`, :class:`SphericalDevice`, :class:`PinholeDevice`,
   :class:`NoiseModel`, :class:`Pose`;
 - range images: :class:`RangeImage`, :func:`load_view`;
-- displays: :func:`intensity_image`, :func:`floating_horizon`.
+- displays: :func:`intensity_image`, :func:`floating_horizon`;
+- cross-sections: :class:`ParallelPlanes`, :class:`GuidePlanes`,
+  :class:`RadialPlanes`, :func:`extract_sections` (curves as :class:`Curve`
+  in :class:`Sections`), :func:`parse_planes`, :func:`median_ranges`,
+  :func:`jump_edge_map`.
 """
 
 from .errors import CrossviewError, FileFormatError, GeometryError, InputError, SceneError
 from .geometry import Plane, Pose, look_at_rotation, rotation_matrix
 from .scene import (Scene, Solid, box, cone, cylinder, difference, ellipsoid, intersection, load_scene, mesh,
                     sphere, torus, union)
-from .sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice
+from .sensors import GridDevice, NoiseModel, PinholeDevice, Sensor, SphericalDevice
 from .rbuffer import RBuffer
 from .rangeimage import RangeImage, load_view
 from .display import floating_horizon, intensity_image
+from .sections import (Curve, GuidePlanes, ParallelPlanes, RadialPlanes, Sections, extract_sections,
+                       jump_edge_map, median_ranges, parse_planes)
 
 __version__ = "0.1.0"
 
@@ -28,8 +34,10 @@ __all__ = [
     "Plane", "Pose", "look_at_rotation", "rotation_matrix",
     "Scene", "Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "load_scene", "mesh",
     "sphere", "torus", "union",
-    "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice",
+    "GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice",
     "RBuffer", "RangeImage", "load_view",
     "floating_horizon", "intensity_image",
+    "Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
+    "jump_edge_map", "median_ranges", "parse_planes",
     "__version__",
 ]

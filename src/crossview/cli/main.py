@@ -6,11 +6,11 @@ import argparse
 import sys
 
 from ..errors import CrossviewError
-from . import simulate
+from . import sections, simulate
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (simulate,)
+COMMANDS = (simulate, sections)
 
 
 def build_parser() -> argparse.ArgumentParser:

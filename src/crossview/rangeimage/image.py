@@ -119,6 +119,18 @@ class RangeImage:
             f = self.device.directions()[..., 2]
         return (self.ranges * f).astype(np.float32)
 
+    @classmethod
+    def from_points(cls, points, pose: Pose, units: str = "mm", name: str = "view", **kw) -> "RangeImage":
+        """A range image from an organized (H, W, 3) grid of device-frame points (NaN = no point).
+
+        The device is a :class:`~crossview.sensors.GridDevice`: each pixel's beam is its
+        point's direction and its range the point's distance from the device origin.
+        """
+        from ..sensors.devices import GridDevice
+
+        device, ranges = GridDevice.from_points(points)
+        return cls(ranges, device, pose, units=units, name=name, **kw)
+
     def with_ranges(self, ranges) -> "RangeImage":
         """A copy with other ranges (same device, pose and metadata)."""
         return RangeImage(ranges, self.device, self.pose, self.units, self.name, self.noise, self.max_range,

@@ -77,6 +77,8 @@ def save_view(view: RangeImage, path) -> None:
         arrays["object_ids"] = view.object_ids
     if view.incidence is not None:
         arrays["incidence"] = view.incidence
+    if view.device.type == "grid":
+        arrays["directions"] = view.device.directions()
     _atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
 
 
@@ -101,6 +103,7 @@ def load_view(path) -> RangeImage:
             ranges = f["ranges"]
             object_ids = f["object_ids"] if "object_ids" in names else None
             incidence = f["incidence"] if "incidence" in names else None
+            directions = f["directions"] if "directions" in names else None
     except FileFormatError:
         raise
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
@@ -114,7 +117,7 @@ def load_view(path) -> RangeImage:
     try:
         return RangeImage(
             ranges,
-            device_from_dict(meta["device"]),
+            device_from_dict(meta["device"], directions),
             Pose.from_dict(meta["pose"]),
             units=meta["units"],
             name=meta["name"],

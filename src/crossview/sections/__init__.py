@@ -3,6 +3,8 @@
 from .curves import END_REASONS, Curve, Sections
 from .extract import extract_sections
 from .planes import GuidePlanes, ParallelPlanes, PlaneFamily, RadialPlanes
+from .preprocess import jump_edge_map, median_ranges
+from .spec import family_from_dict, parse_planes
 
 __all__ = ["END_REASONS", "Curve", "Sections", "extract_sections", "GuidePlanes", "ParallelPlanes",
-           "PlaneFamily", "RadialPlanes"]
+           "PlaneFamily", "RadialPlanes", "jump_edge_map", "median_ranges", "family_from_dict", "parse_planes"]

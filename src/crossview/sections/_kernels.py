@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._tables import SEGMENTS
+from ._tables import SEGMENTS, TRIANGLES
 
 # End reasons, as stored in the kernels' output.
 CLOSED, BORDER, MISSING, JUMP, BOUND = 0, 1, 2, 3, 4
@@ -83,9 +83,10 @@ def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, ti
 
 @njit(cache=True)
 def candidate_cells(band, tile_mask, tile, out):
-    """out[cell] = 1 where the four corners' bands differ and all are valid (a vectorisable pass)."""
+    """out[cell] = 1 where at least three corners are valid and their bands differ (vectorisable)."""
     H, W = band.shape
     TH, TW = tile_mask.shape
+    big = np.int32(2 ** 30)
     for ti in range(TH):
         for tj in range(TW):
             if not tile_mask[ti, tj]:
@@ -96,9 +97,11 @@ def candidate_cells(band, tile_mask, tile, out):
                     bb = band[i, j + 1]
                     bc = band[i + 1, j + 1]
                     bd = band[i + 1, j]
-                    lo = min(min(ba, bb), min(bc, bd))
                     hi = max(max(ba, bb), max(bc, bd))
-                    out[i * (W - 1) + j] = (lo != hi) & (lo >= 0)
+                    lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big),
+                             min(bc if bc >= 0 else big, bd if bd >= 0 else big))
+                    n_bad = (ba < 0) + (bb < 0) + (bc < 0) + (bd < 0)
+                    out[i * (W - 1) + j] = (lo < hi) & (n_bad <= 1)
 
 
 @njit(cache=True)
@@ -144,7 +147,13 @@ def _cell_state(r, ang_h, ang_v, tan_max, slack, blocked, i, j):
 def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates):
     """Pass 1: of the candidate cells (sorted flat ids), the usable ones, with their level ranges.
 
-    Returns (rows (M,), cols (M,), k0 (M,), count (M,), row_start (H,)) int64;
+    A cell is usable with four valid corners and no jump on its four edges, or
+    with three (a triangle: the missing corner's two edges are dropped and the
+    diagonal between its neighbours closes it) and no jump on the triangle's
+    sides.
+
+    Returns (rows, cols, k0, count, kinds (M,) int64 and row_start (H,) int64):
+    kinds is -1 for a full cell, else the missing corner (0..3 = a..d);
     active cells are sorted row-major, row i's are ``row_start[i]:row_start[i + 1]``.
     """
     # Hot loop: written out by hand, since numba calls with many array arguments cost ~100 ns each.
@@ -154,6 +163,7 @@ def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates
     cols = np.empty(m_all, np.int64)
     k0s = np.empty(m_all, np.int64)
     counts = np.empty(m_all, np.int64)
+    kinds = np.empty(m_all, np.int64)
     row_start = np.zeros(H, np.int64)
     use_blocked = blocked.shape[0] > 1
     m = 0
@@ -170,33 +180,54 @@ def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates
         rb = r[i, j + 1]
         rc = r[i + 1, j + 1]
         rd = r[i + 1, j]
-        if not (ra > 0 and rb > 0 and rc > 0 and rd > 0):
-            continue
+        va = ra > 0
+        vb = rb > 0
+        vc = rc > 0
+        vd = rd > 0
         if use_blocked and (blocked[i, j] or blocked[i, j + 1] or blocked[i + 1, j + 1] or blocked[i + 1, j]):
             continue
-        if abs(ra - rb) > min(ra, rb) * ang_h[i, j] * tan_max + slack:
+        # each side is checked when both its corners are valid
+        if va and vb and abs(ra - rb) > min(ra, rb) * ang_h[i, j] * tan_max + slack:
             continue
-        if abs(rd - rc) > min(rd, rc) * ang_h[i + 1, j] * tan_max + slack:
+        if vd and vc and abs(rd - rc) > min(rd, rc) * ang_h[i + 1, j] * tan_max + slack:
             continue
-        if abs(ra - rd) > min(ra, rd) * ang_v[i, j] * tan_max + slack:
+        if va and vd and abs(ra - rd) > min(ra, rd) * ang_v[i, j] * tan_max + slack:
             continue
-        if abs(rb - rc) > min(rb, rc) * ang_v[i, j + 1] * tan_max + slack:
+        if vb and vc and abs(rb - rc) > min(rb, rc) * ang_v[i, j + 1] * tan_max + slack:
             continue
+        kind = -1
+        if not va:
+            kind = 0
+        elif not vb:
+            kind = 1
+        elif not vc:
+            kind = 2
+        elif not vd:
+            kind = 3
+        if kind >= 0:  # the diagonal that closes the triangle
+            diag = (ang_h[i, j] + ang_v[i, j]) * tan_max
+            if kind == 0 or kind == 2:
+                if abs(rb - rd) > min(rb, rd) * diag + slack:
+                    continue
+            elif abs(ra - rc) > min(ra, rc) * diag + slack:
+                continue
+        big = np.int64(2 ** 40)
         ba = band[i, j]
         bb = band[i, j + 1]
         bc = band[i + 1, j + 1]
         bd = band[i + 1, j]
-        lo = min(min(ba, bb), min(bc, bd))
+        lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big), min(bc if bc >= 0 else big, bd if bd >= 0 else big))
         hi = max(max(ba, bb), max(bc, bd))
         rows[m] = i
         cols[m] = j
         k0s[m] = lo
         counts[m] = hi - lo
+        kinds[m] = kind
         row_start[i + 1] += 1
         m += 1
     for i in range(1, H):
         row_start[i] += row_start[i - 1]
-    return rows[:m], cols[:m], k0s[:m], counts[:m], row_start
+    return rows[:m], cols[:m], k0s[:m], counts[:m], kinds[:m], row_start
 
 
 @njit(cache=True)
@@ -229,7 +260,7 @@ def _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i, j, L):
 
 @njit(cache=True)
 def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, slack, blocked, levels,
-                 rows, cols, k0s, counts, row_start):
+                 rows, cols, k0s, counts, kinds, row_start):
     """Pass 2: follow every crossing segment into ordered polylines.
 
     Returns
@@ -243,6 +274,8 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     -----
     The walk is written out in one function on purpose: numba calls that pass
     many arrays cost about 100 ns each, which would dominate the tracing.
+    Edge 4 is a triangle cell's diagonal: a curve that reaches it ends there
+    (reason MISSING); its records carry edge code 4 + missing corner.
     """
     H, W = band.shape
     M = rows.shape[0]
@@ -252,7 +285,7 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
         starts[a + 1] = starts[a] + counts[a]
     n_entries = starts[M]
     visited = np.zeros(2 * n_entries, np.bool_)
-    # Crossings found by the walk, as (cell row, cell col, edge, level); points come after.
+    # Crossings found by the walk, as (cell row, cell col, edge code, level); points come after.
     cap = 4 * n_entries + 16
     rec = np.empty((cap, 4), np.int64)
     offsets = np.empty(n_entries + 1, np.int64)
@@ -267,21 +300,30 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     for a0 in range(M):
         i0 = rows[a0]
         j0 = cols[a0]
+        kind0 = kinds[a0]
         for k in range(k0s[a0], k0s[a0] + counts[a0]):
             L = levels[k]
-            for s0 in range(2):
+            for s0 in range(1 if kind0 >= 0 else 2):
                 if visited[2 * (starts[a0] + k - k0s[a0]) + s0]:
                     continue
                 case0 = ((k < band[i0, j0]) | ((k < band[i0, j0 + 1]) << 1)
                          | ((k < band[i0 + 1, j0 + 1]) << 2) | ((k < band[i0 + 1, j0]) << 3))
-                cen0 = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i0, j0, L) if case0 == 5 or case0 == 10 else 0
-                if SEGMENTS[case0, cen0, s0, 0] < 0:
+                if kind0 >= 0:
+                    e_in0 = TRIANGLES[kind0, case0, 0]
+                    e_out0 = TRIANGLES[kind0, case0, 1]
+                else:
+                    cen0 = 0
+                    if case0 == 5 or case0 == 10:
+                        cen0 = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i0, j0, L)
+                    e_in0 = SEGMENTS[case0, cen0, s0, 0]
+                    e_out0 = SEGMENTS[case0, cen0, s0, 1]
+                if e_in0 < 0:
                     continue
                 # Walk backwards (direction 0) to the chain's start, then forwards (1) emitting.
                 is_closed = False
                 start_reason = CLOSED
                 end_reason = CLOSED
-                ci, cj, cs, cse, cen = i0, j0, s0, case0, cen0
+                ci, cj, cs, ckind, c_in, c_out = i0, j0, s0, kind0, e_in0, e_out0
                 si, sj, ss = i0, j0, s0
                 for direction in range(2):
                     if direction == 1:
@@ -300,129 +342,192 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
                             visited[2 * (starts[lo] + k - k0s[lo]) + cs] = True
                             rec[n_rec, 0] = ci
                             rec[n_rec, 1] = cj
-                            rec[n_rec, 2] = SEGMENTS[cse, cen, cs, 0]
+                            rec[n_rec, 2] = c_in if c_in < 4 else 4 + ckind
                             rec[n_rec, 3] = k
                             n_rec += 1
-                        e = SEGMENTS[cse, cen, cs, 0 if direction == 0 else 1]
-                        ni = ci + _NB[e, 0]
-                        nj = cj + _NB[e, 1]
-                        ne = _NB[e, 2]
-                        # is the neighbour an active cell crossed by level k?
+                        e = c_in if direction == 0 else c_out
                         found = False
-                        if 0 <= ni < H - 1 and 0 <= nj < W - 1:
-                            lo = row_start[ni]
-                            hi = row_start[ni + 1] if ni + 1 < n_rows else M
-                            while lo < hi:
-                                mid = (lo + hi) >> 1
-                                if cols[mid] < nj:
-                                    lo = mid + 1
+                        if e == 4:  # a triangle's diagonal: the data end here
+                            ni, nj = ci, cj
+                            reason = MISSING
+                        else:
+                            ni = ci + _NB[e, 0]
+                            nj = cj + _NB[e, 1]
+                            ne = _NB[e, 2]
+                            # is the neighbour an active cell crossed by level k?
+                            if 0 <= ni < H - 1 and 0 <= nj < W - 1:
+                                lo = row_start[ni]
+                                end = row_start[ni + 1] if ni + 1 < n_rows else M
+                                hi = end
+                                while lo < hi:
+                                    mid = (lo + hi) >> 1
+                                    if cols[mid] < nj:
+                                        lo = mid + 1
+                                    else:
+                                        hi = mid
+                                if lo < end and cols[lo] == nj and k0s[lo] <= k < k0s[lo] + counts[lo]:
+                                    found = True
+                            if found:
+                                nkind = kinds[lo]
+                                nse = ((k < band[ni, nj]) | ((k < band[ni, nj + 1]) << 1)
+                                       | ((k < band[ni + 1, nj + 1]) << 2) | ((k < band[ni + 1, nj]) << 3))
+                                # the neighbour's segment that continues through the shared edge
+                                side = 1 if direction == 0 else 0
+                                if nkind >= 0:
+                                    ns = 0
+                                    n_in = TRIANGLES[nkind, nse, 0]
+                                    n_out = TRIANGLES[nkind, nse, 1]
+                                    if (n_out if direction == 0 else n_in) != ne:
+                                        found = False
                                 else:
-                                    hi = mid
-                            end = row_start[ni + 1] if ni + 1 < n_rows else M
-                            if lo < end and cols[lo] == nj and k0s[lo] <= k < k0s[lo] + counts[lo]:
-                                found = True
+                                    ncen = 0
+                                    if nse == 5 or nse == 10:
+                                        ncen = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, ni, nj, L)
+                                    ns = 0 if SEGMENTS[nse, ncen, 0, side] == ne else 1
+                                    n_in = SEGMENTS[nse, ncen, ns, 0]
+                                    n_out = SEGMENTS[nse, ncen, ns, 1]
+                            if not found:
+                                reason = _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj)
                         if not found:
-                            reason = _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj)
                             if direction == 0:
                                 start_reason = reason
                             else:
                                 end_reason = reason
                                 rec[n_rec, 0] = ci
                                 rec[n_rec, 1] = cj
-                                rec[n_rec, 2] = e
+                                rec[n_rec, 2] = e if e < 4 else 4 + ckind
                                 rec[n_rec, 3] = k
                                 n_rec += 1
                             break
-                        nse = ((k < band[ni, nj]) | ((k < band[ni, nj + 1]) << 1)
-                               | ((k < band[ni + 1, nj + 1]) << 2) | ((k < band[ni + 1, nj]) << 3))
-                        ncen = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, ni, nj, L) if nse == 5 or nse == 10 else 0
-                        # the neighbour's segment that continues through the shared edge
-                        ns = 0 if SEGMENTS[nse, ncen, 0, 1 if direction == 0 else 0] == ne else 1
                         if direction == 0 and ni == i0 and nj == j0 and ns == s0:
                             is_closed = True
                             break
                         if direction == 1 and is_closed and ni == si and nj == sj and ns == ss:
                             break
-                        ci, cj, cs, cse, cen = ni, nj, ns, nse, ncen
+                        ci, cj, cs, ckind, c_in, c_out = ni, nj, ns, nkind, n_in, n_out
                 level[n_cur] = k
                 closed[n_cur] = is_closed
                 reasons[n_cur, 0] = start_reason
                 reasons[n_cur, 1] = end_reason
                 n_cur += 1
                 offsets[n_cur] = n_rec
-    pts, pix, rng = _crossing_points(rec[:n_rec], r, dx, dy, dz, n, c0, levels)
+    pts, pix, rng = _crossing_points(rec[:n_rec], r, dx, dy, dz, n, c0, levels, ang_h, ang_v, tan_max, slack)
     return pts, pix, rng, offsets[: n_cur + 1], level[:n_cur], closed[:n_cur], reasons[:n_cur]
 
 
 @njit(cache=True)
-def _crossing_points(rec, r, dx, dy, dz, n, c0, levels):
-    """Sub-pixel crossing of each (cell row, cell col, edge, level) record, on the chord of its edge."""
+def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, tan_max, slack):
+    """Sub-pixel crossing of each (cell row, cell col, edge, level) record.
+
+    Along the image line through the edge's samples p, q, their outer
+    neighbours a (before p) and b (after q), when valid and on the same
+    surface, give a curve X(t) through the samples: Catmull-Rom through
+    a, p, q, b, or the parabola through a, p, q or p, q, b when only one is
+    usable (curve ends). The crossing is the root of n . X(t) + c0 = L in
+    [0, 1], by Newton from the linear root; without neighbours it is the
+    linear root on the chord p-q. Curved surfaces seen at grazing incidence
+    are where the chord cuts deep (error about s^2 / (8 rho) for sample
+    spacing s); the polynomial follows them.
+    """
+    H, W = r.shape
     m = rec.shape[0]
     pts = np.empty((m, 3))
     pix = np.empty((m, 2))
     rng = np.empty(m)
     n0, n1, n2 = n[0], n[1], n[2]
+    A = np.empty(3)
+    Pp = np.empty(3)
+    Qq = np.empty(3)
+    B = np.empty(3)
+    k0 = np.empty(3)
+    k1 = np.empty(3)
+    k2 = np.empty(3)
+    k3 = np.empty(3)
     for q in range(m):
         i = rec[q, 0]
         j = rec[q, 1]
         e = rec[q, 2]
         L = levels[rec[q, 3]]
-        # edge e joins pixels p -> q: 0 top (a-b), 1 right (b-c), 2 bottom (d-c), 3 left (a-d)
-        pi = i + (1 if e == 2 else 0)
-        pj = j + (1 if e == 1 else 0)
-        qi = i + (0 if e == 0 else 1)
-        qj = j + (0 if e == 3 else 1)
+        # edge e joins pixels p -> q: 0 top (a-b), 1 right (b-c), 2 bottom (d-c), 3 left (a-d);
+        # 4 + m a triangle's diagonal: b-d when corner a or c is missing, a-c when b or d is
+        if e < 4:
+            pi = i + (1 if e == 2 else 0)
+            pj = j + (1 if e == 1 else 0)
+            qi = i + (0 if e == 0 else 1)
+            qj = j + (0 if e == 3 else 1)
+        elif e == 4 or e == 6:
+            pi, pj, qi, qj = i, j + 1, i + 1, j
+        else:
+            pi, pj, qi, qj = i, j, i + 1, j + 1
+        di = qi - pi
+        dj = qj - pj
         rp = np.float64(r[pi, pj])
         rq = np.float64(r[qi, qj])
-        fp = rp * (n0 * dx[pi, pj] + n1 * dy[pi, pj] + n2 * dz[pi, pj]) + c0
-        fq = rq * (n0 * dx[qi, qj] + n1 * dy[qi, qj] + n2 * dz[qi, qj]) + c0
+        Pp[0], Pp[1], Pp[2] = rp * dx[pi, pj], rp * dy[pi, pj], rp * dz[pi, pj]
+        Qq[0], Qq[1], Qq[2] = rq * dx[qi, qj], rq * dy[qi, qj], rq * dz[qi, qj]
+        fp = n0 * Pp[0] + n1 * Pp[1] + n2 * Pp[2] + c0
+        fq = n0 * Qq[0] + n1 * Qq[1] + n2 * Qq[2] + c0
         lam = (L - fp) / (fq - fp) if fq != fp else 0.5
         lam = min(max(lam, 0.0), 1.0)
+        ai, aj = pi - di, pj - dj
+        bi, bj = qi + di, qj + dj
+        # a-p and q-b usable: both samples returned, and no jump between them
+        use_a = False
+        if e < 4 and 0 <= ai < H and 0 <= aj < W:
+            ra = np.float64(r[ai, aj])
+            if ra > 0:
+                g = ang_h[ai, min(aj, pj)] if di == 0 else ang_v[min(ai, pi), aj]
+                use_a = abs(ra - rp) <= min(ra, rp) * g * tan_max + slack
+        use_b = False
+        if e < 4 and 0 <= bi < H and 0 <= bj < W:
+            rb = np.float64(r[bi, bj])
+            if rb > 0:
+                g = ang_h[qi, min(qj, bj)] if di == 0 else ang_v[min(qi, bi), qj]
+                use_b = abs(rb - rq) <= min(rb, rq) * g * tan_max + slack
+        t = lam
+        if use_a or use_b:
+            if use_a:
+                A[0], A[1], A[2] = ra * dx[ai, aj], ra * dy[ai, aj], ra * dz[ai, aj]
+            if use_b:
+                B[0], B[1], B[2] = rb * dx[bi, bj], rb * dy[bi, bj], rb * dz[bi, bj]
+            for a in range(3):
+                k0[a] = Pp[a]
+                if use_a and use_b:  # Catmull-Rom through A, P, Q, B
+                    k1[a] = 0.5 * (Qq[a] - A[a])
+                    k2[a] = 0.5 * (2 * A[a] - 5 * Pp[a] + 4 * Qq[a] - B[a])
+                    k3[a] = 0.5 * (-A[a] + 3 * Pp[a] - 3 * Qq[a] + B[a])
+                elif use_a:  # parabola through A (t = -1), P (0), Q (1)
+                    k1[a] = 0.5 * (Qq[a] - A[a])
+                    k2[a] = 0.5 * (Qq[a] - 2 * Pp[a] + A[a])
+                    k3[a] = 0.0
+                else:  # parabola through P (0), Q (1), B (2)
+                    k1[a] = 0.5 * (-B[a] + 4 * Qq[a] - 3 * Pp[a])
+                    k2[a] = 0.5 * (B[a] - 2 * Qq[a] + Pp[a])
+                    k3[a] = 0.0
+            g0 = n0 * k0[0] + n1 * k0[1] + n2 * k0[2] + c0 - L
+            g1 = n0 * k1[0] + n1 * k1[1] + n2 * k1[2]
+            g2 = n0 * k2[0] + n1 * k2[1] + n2 * k2[2]
+            g3 = n0 * k3[0] + n1 * k3[1] + n2 * k3[2]
+            for _ in range(4):
+                fv = ((g3 * t + g2) * t + g1) * t + g0
+                dv = (3 * g3 * t + 2 * g2) * t + g1
+                if dv == 0.0:
+                    break
+                t -= fv / dv
+            if 0.0 <= t <= 1.0 and abs(t - lam) < 0.5:
+                for a in range(3):
+                    pts[q, a] = ((k3[a] * t + k2[a]) * t + k1[a]) * t + k0[a]
+                pix[q, 0] = pi + t * di
+                pix[q, 1] = pj + t * dj
+                rng[q] = np.sqrt(pts[q, 0] ** 2 + pts[q, 1] ** 2 + pts[q, 2] ** 2)
+                continue
         # On the chord between the two samples: on the plane, since f is linear in the point.
-        pts[q, 0] = (1.0 - lam) * rp * dx[pi, pj] + lam * rq * dx[qi, qj]
-        pts[q, 1] = (1.0 - lam) * rp * dy[pi, pj] + lam * rq * dy[qi, qj]
-        pts[q, 2] = (1.0 - lam) * rp * dz[pi, pj] + lam * rq * dz[qi, qj]
-        pix[q, 0] = pi + lam * (qi - pi)
-        pix[q, 1] = pj + lam * (qj - pj)
+        for a in range(3):
+            pts[q, a] = (1.0 - lam) * Pp[a] + lam * Qq[a]
+        pix[q, 0] = pi + lam * di
+        pix[q, 1] = pj + lam * dj
         rng[q] = (1.0 - lam) * rp + lam * rq
     return pts, pix, rng
-
-
-@njit(cache=True)
-def orientation_signs(pts, offsets, closed, normals):
-    """Per curve: +1 if the material lies to the left seen from +normal, else -1.
-
-    Material lies just beyond the surface along each beam, so the side is the
-    sign of (normal x tangent) . beam, summed over the curve's segments.
-    normals (C, 3) are the curve planes' normals in the device frame.
-    """
-    C = offsets.shape[0] - 1
-    out = np.ones(C, np.int8)
-    for c in range(C):
-        a, b = offsets[c], offsets[c + 1]
-        m = b - a
-        if m < 2:
-            continue
-        segs = m if closed[c] else m - 1
-        total = 0.0
-        nx, ny, nz = normals[c, 0], normals[c, 1], normals[c, 2]
-        for s in range(segs):
-            p = a + s
-            q = p + 1 if s + 1 < m else a  # the closing segment of a closed curve
-            tx = pts[q, 0] - pts[p, 0]
-            ty = pts[q, 1] - pts[p, 1]
-            tz = pts[q, 2] - pts[p, 2]
-            lx = ny * tz - nz * ty
-            ly = nz * tx - nx * tz
-            lz = nx * ty - ny * tx
-            mx = 0.5 * (pts[p, 0] + pts[q, 0])
-            my = 0.5 * (pts[p, 1] + pts[q, 1])
-            mz = 0.5 * (pts[p, 2] + pts[q, 2])
-            norm = np.sqrt(mx * mx + my * my + mz * mz)
-            if norm > 0:
-                total += (lx * mx + ly * my + lz * mz) / norm
-        out[c] = 1 if total >= 0 else -1
-    return out
 
 
 @njit(cache=True)

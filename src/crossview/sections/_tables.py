@@ -51,5 +51,40 @@ def build_segment_table() -> np.ndarray:
 
 
 _EDGE_CORNERS = ((0, 1), (1, 2), (3, 2), (0, 3))
+_OPPOSITE = (2, 3, 0, 1)
+
+
+def build_triangle_table() -> np.ndarray:
+    """(4, 16, 2) int8: [missing corner, case, (e_from, e_to)] for a cell with one corner missing.
+
+    The three valid corners form a triangle: the two edges at the missing
+    corner are gone and the diagonal between its neighbours (edge 4) closes
+    the triangle. The missing corner's case bit is ignored. A segment that
+    reaches edge 4 ends the curve there (the data end at that diagonal).
+    """
+    table = np.full((4, 16, 2), -1, np.int8)
+    for m in range(4):
+        o = _OPPOSITE[m]
+        n1, n2 = [k for k in range(4) if k not in (m, o)]
+        o_edges = [e for e in range(4) if m not in _EDGE_CORNERS[e]]  # the two edges at o
+        for case in range(16):
+            above = [(case >> k) & 1 for k in range(4)]
+            if above[n1] == above[n2]:
+                if above[o] == above[n1]:
+                    continue  # the level misses the triangle
+                x = _CORNERS[o] if above[o] else 0.5 * (_CORNERS[n1] + _CORNERS[n2])
+                seg = _oriented(*o_edges, x)
+            else:
+                # crosses the diagonal n1-n2 and the edge at o that joins o to the odd one out
+                odd = n1 if above[n1] != above[o] else n2
+                e_real = next(e for e in o_edges if odd in _EDGE_CORNERS[e])
+                x = next(_CORNERS[k] for k in (o, n1, n2) if above[k])
+                p, q = _MIDS[e_real], _CENTRE
+                v, w = q - p, x - p
+                seg = (e_real, 4) if v[0] * w[1] - v[1] * w[0] > 0 else (4, e_real)
+            table[m, case] = seg
+    return table
+
 
 SEGMENTS = build_segment_table()
+TRIANGLES = build_triangle_table()

@@ -68,7 +68,10 @@ def extract_sections(view: RangeImage, planes, *, max_incidence: float = DEFAULT
     - Curves never cross a cell with a missing sample or a jump edge: they end
       there, with end reason "missing" or "jump"; at the image border,
       "border"; at a guide plane's radius, "bound".
-    - Orientation: material to the left, seen from the plane's +normal.
+    - Orientation: material to the left, seen from the plane's +normal. It
+      follows from the image's handedness alone: every surface a sensor sees
+      faces it, so one sign per view orients every curve (no guessing from
+      closed loops).
     - Cost: for a parallel family one pass over the pixels plus the output;
       for other families, per plane, only the tiles of pixels whose points
       can lie near it.
@@ -99,7 +102,7 @@ def extract_sections(view: RangeImage, planes, *, max_incidence: float = DEFAULT
         raw = _parallel(ctx, family, R, t)
     else:
         raw = _general(ctx, family, R, t)
-    return _assemble(view, family, raw, R, t)
+    return _assemble(view, family, raw, R, t, -geo[6])
 
 
 def _as_family(planes):
@@ -158,7 +161,25 @@ def _device_geometry(device):
     soa = tuple(np.ascontiguousarray(d[..., a], dtype=np.float32) for a in range(3))
     for a in (d, ang_h, ang_v, axes, halfsin, *soa):
         a.setflags(write=False)
-    return d, ang_h, ang_v, axes, halfsin, soa
+    return d, ang_h, ang_v, axes, halfsin, soa, _handedness(d)
+
+
+def _handedness(d: np.ndarray) -> int:
+    """+1 when (d(beam)/d(col) x d(beam)/d(row)) . beam > 0 over the grid (x right, y down, z ahead), else -1.
+
+    The marching-squares tables leave the "above" side on the left in image
+    coordinates. On a surface seen from the front, that side maps to the
+    material side of the plane's section one way for a right-handed image
+    layout and the other way for a mirrored one (a reversed scan direction, a
+    grid stored bottom row first), the same for every curve of the view.
+    """
+    dc = d[:, 1:, :][:-1] - d[:, :-1, :][:-1]
+    dr = d[1:, :, :][:, :-1] - d[:-1, :, :][:, :-1]
+    s = np.einsum("ijk,ijk->ij", np.cross(dc, dr), d[:-1, :-1])
+    s = s[np.isfinite(s)]
+    if s.size == 0:
+        return 1
+    return 1 if np.median(s) > 0 else -1
 
 
 def _levels_lut(levels: np.ndarray):
@@ -183,7 +204,7 @@ def _levels_lut(levels: np.ndarray):
 
 
 def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
-    r, (dirs, ang_h, ang_v, _, _, soa), tan_max, slack, blocked = ctx
+    r, (dirs, ang_h, ang_v, _, _, soa, _), tan_max, slack, blocked = ctx
     H, W = r.shape
     step = _uniform_step(levels)
     if step is not None:
@@ -196,10 +217,8 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     flags = np.zeros((H - 1) * (W - 1), np.bool_)
     K.candidate_cells(band, tile_mask, tile, flags)
     candidates = np.flatnonzero(flags)
-    rows, cols, k0s, counts, row_start = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked,
-                                                             candidates)
-    return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
-                          rows, cols, k0s, counts, row_start)
+    active = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates)
+    return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels, *active)
 
 
 def _uniform_step(levels: np.ndarray):
@@ -225,14 +244,12 @@ def _parallel(ctx, family: ParallelPlanes, R, t):
     band = np.empty(r.shape, np.int32)
     out = _trace(ctx, n_dev, 0.0, levels, np.ones((1, 1), np.bool_), max(r.shape), band)
     pts, pix, rng, offsets, level, closed, reasons = out
-    plane_of = order[level]
-    normals = np.ascontiguousarray(np.broadcast_to(n_dev, (len(plane_of), 3)))
-    return pts, pix, rng, offsets, plane_of, closed, reasons, normals
+    return pts, pix, rng, offsets, order[level], closed, reasons
 
 
 def _general(ctx, family: PlaneFamily, R, t):
     """Plane by plane, each over the tiles of pixels whose points can lie near it."""
-    r, (dirs, _, _, axes, halfsin, _), *_ = ctx
+    r, (dirs, _, _, axes, halfsin, _, _), *_ = ctx
     TH, TW = halfsin.shape
     centres = np.zeros((TH, TW, 3))
     radii = np.empty((TH, TW))
@@ -251,14 +268,13 @@ def _general(ctx, family: PlaneFamily, R, t):
         out = _trace(ctx, n_dev, d, zero, mask, _TILE, band)
         K.clear_tiles(mask, _TILE, band)
         if len(out[4]):
-            parts.append((k, n_dev, out))
+            parts.append((k, out))
     if not parts:
-        e = np.empty((0, 3))
-        return (e, np.empty((0, 2)), np.empty(0), np.zeros(1, np.int64), np.empty(0, np.int64),
-                np.empty(0, bool), np.empty((0, 2), np.int8), e)
-    pts, pix, rng, offs, plane_of, closed, reasons, normals = [], [], [], [np.zeros(1, np.int64)], [], [], [], []
+        return (np.empty((0, 3)), np.empty((0, 2)), np.empty(0), np.zeros(1, np.int64), np.empty(0, np.int64),
+                np.empty(0, bool), np.empty((0, 2), np.int8))
+    pts, pix, rng, offs, plane_of, closed, reasons = [], [], [], [np.zeros(1, np.int64)], [], [], []
     base = 0
-    for k, n_dev, (p, x, g, o, lev, c, rs) in parts:
+    for k, (p, x, g, o, lev, c, rs) in parts:
         pts.append(p)
         pix.append(x)
         rng.append(g)
@@ -267,14 +283,13 @@ def _general(ctx, family: PlaneFamily, R, t):
         plane_of.append(np.full(len(c), k, np.int64))
         closed.append(c)
         reasons.append(rs)
-        normals.append(np.broadcast_to(n_dev, (len(c), 3)))
     return (np.vstack(pts), np.vstack(pix), np.concatenate(rng), np.concatenate(offs), np.concatenate(plane_of),
-            np.concatenate(closed), np.vstack(reasons), np.ascontiguousarray(np.vstack(normals)))
+            np.concatenate(closed), np.vstack(reasons))
 
 
-def _assemble(view, family, raw, R, t) -> Sections:
-    pts, pix, rng, offsets, plane_of, closed, reasons, normals = raw
-    signs = K.orientation_signs(pts, offsets, closed, normals)
+def _assemble(view, family, raw, R, t, sign) -> Sections:
+    """Curves in the modeling frame; ``sign`` -1 reverses every traced curve (see _handedness)."""
+    pts, pix, rng, offsets, plane_of, closed, reasons = raw
     X = pts @ R.T + t  # only the curve points ever reach the modeling frame
     bounds = family.bounds
     per_plane = [[] for _ in range(len(family))]
@@ -285,8 +300,8 @@ def _assemble(view, family, raw, R, t) -> Sections:
             continue
         k = int(plane_of[c])
         plane = family[k]
-        sl = slice(a, b) if signs[c] > 0 else slice(b - 1, a - 1 if a > 0 else None, -1)
-        ends = () if closed[c] else (names[reasons[c, 0]], names[reasons[c, 1]])[::int(signs[c])]
+        sl = slice(a, b) if sign > 0 else slice(b - 1, a - 1 if a > 0 else None, -1)
+        ends = () if closed[c] else (names[reasons[c, 0]], names[reasons[c, 1]])[::sign]
         # The points lie on the plane to within the tie band (a few ulps of range): project them exactly.
         Q = plane.to_2d(X[sl])
         P = plane.to_3d(Q)

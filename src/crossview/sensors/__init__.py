@@ -1,8 +1,8 @@
 """Sensor models: device beams, poses, noise."""
 
-from .devices import DEVICE_TYPES, DeviceModel, PinholeDevice, SphericalDevice, device_from_dict
+from .devices import DEVICE_TYPES, DeviceModel, GridDevice, PinholeDevice, SphericalDevice, device_from_dict
 from .noise import NoiseModel, apply_noise
 from .sensor import Sensor
 
-__all__ = ["DEVICE_TYPES", "DeviceModel", "PinholeDevice", "SphericalDevice", "device_from_dict",
+__all__ = ["DEVICE_TYPES", "DeviceModel", "GridDevice", "PinholeDevice", "SphericalDevice", "device_from_dict",
            "NoiseModel", "apply_noise", "Sensor"]

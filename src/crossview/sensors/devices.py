@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "device_from_dict", "DEVICE_TYPES"]
+__all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "GridDevice", "device_from_dict", "DEVICE_TYPES"]
 
 
 def _grid_size(rows, cols):
@@ -216,14 +216,81 @@ class PinholeDevice(DeviceModel):
                 "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy}
 
 
-DEVICE_TYPES = {"spherical": SphericalDevice, "pinhole": PinholeDevice}
+class GridDevice(DeviceModel):
+    """An organized grid of points from a real scanner: no beam model, a direction per pixel.
+
+    Parameters
+    ----------
+    directions : (H, W, 3) float, device frame
+        Unit direction of each pixel's beam (normalised here); NaN where the
+        scanner gave no point, so no direction is known.
+
+    Notes
+    -----
+    Build one with :meth:`from_points` from the scanner's (H, W, 3) points: a
+    pixel's direction is its point over its length, and its range the length.
+    Equality is identity (two grids are the same device only if they are the
+    same object).
+    """
+
+    type = "grid"
+
+    def __init__(self, directions):
+        d = np.array(directions, dtype=np.float64)
+        if d.ndim != 3 or d.shape[2] != 3 or d.shape[0] < 1 or d.shape[1] < 1:
+            raise InputError(f"directions: expected an (H, W, 3) array, got shape {d.shape}")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            norm = np.linalg.norm(d, axis=-1, keepdims=True)
+            # Unit vectors stay bit for bit (so that files round-trip); others are normalised.
+            d = np.where(np.abs(norm - 1.0) <= 4e-16, d, d / norm)
+        d[~np.isfinite(d).all(axis=-1)] = np.nan
+        d.setflags(write=False)
+        self._d = d
+        self.rows, self.cols = d.shape[:2]
+
+    @classmethod
+    def from_points(cls, points):
+        """(device, ranges) from (H, W, 3) device-frame points (NaN = no point)."""
+        p = np.asarray(points, dtype=np.float64)
+        if p.ndim != 3 or p.shape[2] != 3:
+            raise InputError(f"points: expected an (H, W, 3) array, got shape {p.shape}")
+        r = np.linalg.norm(p, axis=-1)
+        r[~np.isfinite(r) | (r <= 0)] = np.nan
+        return cls(p), r.astype(np.float32)
+
+    def directions(self) -> np.ndarray:
+        return self._d
+
+    def angular_step(self) -> float:
+        d = self._d
+        steps = [np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), np.linalg.norm(d[1:] - d[:-1], axis=-1)]
+        vals = np.concatenate([s[np.isfinite(s)] for s in steps])
+        return float(np.median(vals)) if vals.size else 0.0
+
+    def to_dict(self) -> dict:
+        # The directions themselves travel as an array next to the metadata (see file-formats.md).
+        return {"type": self.type, "rows": self.rows, "cols": self.cols}
+
+    def __repr__(self):
+        return f"GridDevice({self.rows} x {self.cols})"
 
 
-def device_from_dict(d: dict) -> DeviceModel:
-    """Rebuild a device model from :meth:`DeviceModel.to_dict` output."""
+DEVICE_TYPES = {"spherical": SphericalDevice, "pinhole": PinholeDevice, "grid": GridDevice}
+
+
+def device_from_dict(d: dict, directions=None) -> DeviceModel:
+    """Rebuild a device model from :meth:`DeviceModel.to_dict` output (a grid also needs its directions)."""
     t = d.get("type")
     if t not in DEVICE_TYPES:
         raise InputError(f"device type: {t!r} is not one of {', '.join(DEVICE_TYPES)}")
+    if t == "grid":
+        if directions is None:
+            raise InputError("device type grid: the per-pixel directions are missing")
+        dev = GridDevice(directions)
+        if (dev.rows, dev.cols) != (d.get("rows"), d.get("cols")):
+            raise InputError(f"device grid: directions are {dev.rows} x {dev.cols}, metadata says "
+                             f"{d.get('rows')} x {d.get('cols')}")
+        return dev
     args = {k: v for k, v in d.items() if k != "type"}
     try:
         return DEVICE_TYPES[t](**args)

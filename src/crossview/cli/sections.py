@@ -1,0 +1,54 @@
+"""``crossview sections``: curve sections of one range image, written as JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+EXAMPLE = """example:
+  crossview simulate examples/seed.toml -o out
+  crossview sections out/view1.npz --planes z:0.25:59.75:0.5 -o view1-sections.json"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sections",
+        help="extract the curve sections of a range image on a plane family",
+        description="Find where the object's surface in one range image meets each plane of a family, in the "
+                    "device frame, and write the curves (modeling frame) as JSON.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("view", metavar="VIEW", help="crossview range-image file (.npz)")
+    p.add_argument("--planes", metavar="SPEC", required=True,
+                   help="AXIS:START:STOP:STEP (AXIS x, y or z; STOP included on the step) or a family TOML file")
+    p.add_argument("-o", "--output", metavar="FILE", required=True, help="output JSON file")
+    p.add_argument("--max-incidence", type=float, default=85.0, metavar="DEG",
+                   help="steepest surface joined between neighbouring pixels (default 85)")
+    p.add_argument("--median", type=int, default=1, metavar="N", help="median-filter ranges over N x N first")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..rangeimage import load_view
+    from ..rangeimage.io import _atomic_write
+    from ..sections import extract_sections, median_ranges, parse_planes
+
+    planes = parse_planes(args.planes)
+    view = load_view(args.view)
+    if args.median > 1:
+        view = median_ranges(view, args.median)
+    t0 = time.perf_counter()
+    sections = extract_sections(view, planes, max_incidence=args.max_incidence)
+    dt = time.perf_counter() - t0
+    text = json.dumps(sections.to_dict())
+    _atomic_write(Path(args.output), lambda fh: fh.write(text.encode()))
+    if not args.quiet:
+        curves = sections.curves
+        closed = sum(c.closed for c in curves)
+        print(f"{args.view}: {len(planes)} planes, {len(curves)} curves ({closed} closed), "
+              f"{sections.num_points} points in {dt * 1e3:.1f} ms -> {args.output}")
+    return 0
