@@ -272,10 +272,12 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
 
     Notes
     -----
-    The walk is written out in one function on purpose: numba calls that pass
-    many arrays cost about 100 ns each, which would dominate the tracing.
-    Edge 4 is a triangle cell's diagonal: a curve that reaches it ends there
-    (reason MISSING); its records carry edge code 4 + missing corner.
+    From an unvisited segment the walk goes backwards to the chain's start (or
+    once round a loop), then forwards to its end, so every segment is visited
+    once. It is written out in one function on purpose: numba calls that
+    pass many arrays cost about 100 ns each, which would dominate. Edge 4 is
+    a triangle cell's diagonal: a curve that reaches it ends there (reason
+    MISSING); its records carry edge code 4 + missing corner.
     """
     H, W = band.shape
     M = rows.shape[0]
@@ -288,6 +290,7 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     # Crossings found by the walk, as (cell row, cell col, edge code, level); points come after.
     cap = 4 * n_entries + 16
     rec = np.empty((cap, 4), np.int64)
+    back = np.empty((2 * n_entries + 2, 4), np.int64)
     offsets = np.empty(n_entries + 1, np.int64)
     level = np.empty(n_entries, np.int64)
     closed = np.empty(n_entries, np.bool_)
@@ -295,7 +298,6 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     n_rec = 0
     n_cur = 0
     offsets[0] = 0
-    limit = 2 * n_entries + 2
     n_rows = row_start.shape[0]
     for a0 in range(M):
         i0 = rows[a0]
@@ -319,73 +321,71 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
                     e_out0 = SEGMENTS[case0, cen0, s0, 1]
                 if e_in0 < 0:
                     continue
-                # Walk backwards (direction 0) to the chain's start, then forwards (1) emitting.
+                visited[2 * (starts[a0] + k - k0s[a0]) + s0] = True
                 is_closed = False
                 start_reason = CLOSED
                 end_reason = CLOSED
-                ci, cj, cs, ckind, c_in, c_out = i0, j0, s0, kind0, e_in0, e_out0
-                si, sj, ss = i0, j0, s0
-                for direction in range(2):
+                n_back = 0
+                for direction in range(2):  # 0: backwards from the first segment, 1: forwards from it
                     if direction == 1:
-                        si, sj, ss = ci, cj, cs
-                    for _ in range(limit):
-                        if direction == 1:
-                            # mark and record the entry crossing of this segment
-                            lo = row_start[ci]
-                            hi = row_start[ci + 1] if ci + 1 < n_rows else M
-                            while lo < hi:
-                                mid = (lo + hi) >> 1
-                                if cols[mid] < cj:
-                                    lo = mid + 1
-                                else:
-                                    hi = mid
-                            visited[2 * (starts[lo] + k - k0s[lo]) + cs] = True
-                            rec[n_rec, 0] = ci
-                            rec[n_rec, 1] = cj
-                            rec[n_rec, 2] = c_in if c_in < 4 else 4 + ckind
-                            rec[n_rec, 3] = k
+                        if is_closed:
+                            break
+                        # the backward records, reversed, come first; then the first segment's entry
+                        for b in range(n_back - 1, -1, -1):
+                            for c in range(4):
+                                rec[n_rec, c] = back[b, c]
                             n_rec += 1
+                    ci, cj, ca, cs, ckind, c_in, c_out = i0, j0, a0, s0, kind0, e_in0, e_out0
+                    if direction == 1:
+                        rec[n_rec, 0] = ci
+                        rec[n_rec, 1] = cj
+                        rec[n_rec, 2] = c_in if c_in < 4 else 4 + ckind
+                        rec[n_rec, 3] = k
+                        n_rec += 1
+                    while True:
                         e = c_in if direction == 0 else c_out
                         found = False
-                        if e == 4:  # a triangle's diagonal: the data end here
-                            ni, nj = ci, cj
-                            reason = MISSING
-                        else:
+                        na = -1
+                        reason = MISSING
+                        if e != 4:  # edge 4, a triangle's diagonal: the data end here
                             ni = ci + _NB[e, 0]
                             nj = cj + _NB[e, 1]
                             ne = _NB[e, 2]
-                            # is the neighbour an active cell crossed by level k?
                             if 0 <= ni < H - 1 and 0 <= nj < W - 1:
-                                lo = row_start[ni]
-                                end = row_start[ni + 1] if ni + 1 < n_rows else M
-                                hi = end
-                                while lo < hi:
-                                    mid = (lo + hi) >> 1
-                                    if cols[mid] < nj:
-                                        lo = mid + 1
-                                    else:
-                                        hi = mid
-                                if lo < end and cols[lo] == nj and k0s[lo] <= k < k0s[lo] + counts[lo]:
-                                    found = True
-                            if found:
-                                nkind = kinds[lo]
+                                if ni == ci:  # same row: the neighbour, if active, is next in the list
+                                    cand = ca + (nj - cj)
+                                    if 0 <= cand < M and rows[cand] == ni and cols[cand] == nj:
+                                        na = cand
+                                else:
+                                    lo = row_start[ni]
+                                    end = row_start[ni + 1] if ni + 1 < n_rows else M
+                                    hi = end
+                                    while lo < hi:
+                                        mid = (lo + hi) >> 1
+                                        if cols[mid] < nj:
+                                            lo = mid + 1
+                                        else:
+                                            hi = mid
+                                    if lo < end and cols[lo] == nj:
+                                        na = lo
+                            if na >= 0 and k0s[na] <= k < k0s[na] + counts[na]:
+                                nkind = kinds[na]
                                 nse = ((k < band[ni, nj]) | ((k < band[ni, nj + 1]) << 1)
                                        | ((k < band[ni + 1, nj + 1]) << 2) | ((k < band[ni + 1, nj]) << 3))
                                 # the neighbour's segment that continues through the shared edge
-                                side = 1 if direction == 0 else 0
                                 if nkind >= 0:
                                     ns = 0
                                     n_in = TRIANGLES[nkind, nse, 0]
                                     n_out = TRIANGLES[nkind, nse, 1]
-                                    if (n_out if direction == 0 else n_in) != ne:
-                                        found = False
+                                    found = (n_out if direction == 0 else n_in) == ne
                                 else:
                                     ncen = 0
                                     if nse == 5 or nse == 10:
                                         ncen = _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, ni, nj, L)
-                                    ns = 0 if SEGMENTS[nse, ncen, 0, side] == ne else 1
+                                    ns = 0 if SEGMENTS[nse, ncen, 0, 1 - direction] == ne else 1
                                     n_in = SEGMENTS[nse, ncen, ns, 0]
                                     n_out = SEGMENTS[nse, ncen, ns, 1]
+                                    found = True
                             if not found:
                                 reason = _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj)
                         if not found:
@@ -399,12 +399,34 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
                                 rec[n_rec, 3] = k
                                 n_rec += 1
                             break
-                        if direction == 0 and ni == i0 and nj == j0 and ns == s0:
+                        if ni == i0 and nj == j0 and ns == s0:  # round a loop, back at the first segment
                             is_closed = True
                             break
-                        if direction == 1 and is_closed and ni == si and nj == sj and ns == ss:
-                            break
-                        ci, cj, cs, ckind, c_in, c_out = ni, nj, ns, nkind, n_in, n_out
+                        ci, cj, ca, cs, ckind, c_in, c_out = ni, nj, na, ns, nkind, n_in, n_out
+                        visited[2 * (starts[ca] + k - k0s[ca]) + cs] = True
+                        if direction == 0:
+                            back[n_back, 0] = ci
+                            back[n_back, 1] = cj
+                            back[n_back, 2] = c_in if c_in < 4 else 4 + ckind
+                            back[n_back, 3] = k
+                            n_back += 1
+                        else:
+                            rec[n_rec, 0] = ci
+                            rec[n_rec, 1] = cj
+                            rec[n_rec, 2] = c_in if c_in < 4 else 4 + ckind
+                            rec[n_rec, 3] = k
+                            n_rec += 1
+                if is_closed:
+                    # the loop from the first segment on: its entry, then the others in forward order
+                    rec[n_rec, 0] = i0
+                    rec[n_rec, 1] = j0
+                    rec[n_rec, 2] = e_in0 if e_in0 < 4 else 4 + kind0
+                    rec[n_rec, 3] = k
+                    n_rec += 1
+                    for b in range(n_back - 1, -1, -1):
+                        for c in range(4):
+                            rec[n_rec, c] = back[b, c]
+                        n_rec += 1
                 level[n_cur] = k
                 closed[n_cur] = is_closed
                 reasons[n_cur, 0] = start_reason

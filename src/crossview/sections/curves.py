@@ -56,7 +56,7 @@ class Curve:
 
     def __post_init__(self):
         for name in ("points", "points2d", "pixels", "ranges"):
-            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            a = np.array(getattr(self, name), dtype=np.float64)  # a private copy, then frozen
             a.setflags(write=False)
             object.__setattr__(self, name, a)
         if self.closed and self.end_reasons:

@@ -290,7 +290,23 @@ def _general(ctx, family: PlaneFamily, R, t):
 def _assemble(view, family, raw, R, t, sign) -> Sections:
     """Curves in the modeling frame; ``sign`` -1 reverses every traced curve (see _handedness)."""
     pts, pix, rng, offsets, plane_of, closed, reasons = raw
-    X = pts @ R.T + t  # only the curve points ever reach the modeling frame
+    # Only the curve points ever reach the modeling frame. They lie on their planes to
+    # within the tie band (a few ulps of range); projecting them makes that exact.
+    X = pts @ R.T + t
+    if isinstance(family, ParallelPlanes):
+        # One frame for all: the planes' origins differ only along the normal, u and v are shared.
+        uv = family[0]._uv
+        Q = (X - family.origin) @ uv.T
+        origins = np.array([p.origin for p in family.planes])
+        P = origins[np.repeat(plane_of, np.diff(offsets))] + Q @ uv
+    else:
+        Q = np.empty((len(X), 2))
+        P = np.empty_like(X)
+        for c in range(len(plane_of)):
+            sl = slice(int(offsets[c]), int(offsets[c + 1]))
+            plane = family[int(plane_of[c])]
+            Q[sl] = plane.to_2d(X[sl])
+            P[sl] = plane.to_3d(Q[sl])
     bounds = family.bounds
     per_plane = [[] for _ in range(len(family))]
     names = K.REASONS
@@ -299,18 +315,13 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
         if b - a < 2:
             continue
         k = int(plane_of[c])
-        plane = family[k]
         sl = slice(a, b) if sign > 0 else slice(b - 1, a - 1 if a > 0 else None, -1)
         ends = () if closed[c] else (names[reasons[c, 0]], names[reasons[c, 1]])[::sign]
-        # The points lie on the plane to within the tie band (a few ulps of range): project them exactly.
-        Q = plane.to_2d(X[sl])
-        P = plane.to_3d(Q)
-        pieces = [(P, Q, pix[sl], rng[sl], bool(closed[c]), ends)]
-        if bounds is not None:
-            pieces = [q for piece in pieces for q in _cut_to_radius(piece, bounds[k])]
-        for P, Q, pxy, rr, is_closed, e in pieces:
-            if len(P) >= 2:
-                per_plane[k].append(Curve(P, Q, is_closed, e, k, pxy, rr, view.name))
+        piece = (P[sl], Q[sl], pix[sl], rng[sl], bool(closed[c]), ends)
+        pieces = [piece] if bounds is None else _cut_to_radius(piece, bounds[k])
+        for Pc, Qc, pxy, rr, is_closed, e in pieces:
+            if len(Pc) >= 2:
+                per_plane[k].append(Curve(Pc, Qc, is_closed, e, k, pxy, rr, view.name))
     return Sections(family, per_plane, view=view.name, units=view.units)
 
 
