@@ -374,3 +374,50 @@ def test_family_files(tmp_path):
         cv.parse_planes(str(tmp_path / "none.toml"))
     with pytest.raises(cv.InputError, match="AXIS:START:STOP:STEP"):
         cv.parse_planes("w:1:2:3")
+
+
+def test_pinhole_view_against_exact_slices():
+    ball = cv.sphere([0, 0, 0], 40)
+    R = cv.look_at_rotation([0.0, -300.0, 60.0], [0, 0, 0], [0, 0, 1])
+    sensor = cv.Sensor("cam", cv.PinholeDevice.from_fov(480, 640, 30.0), cv.Pose(R, [0.0, -300.0, 60.0]))
+    view = cv.Scene([("ball", ball)], [sensor]).scan()[0]
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], -38.0, 38.0, 2.0)
+    check_accuracy(ball, view, planes)
+
+
+def test_mirrored_image_layout_keeps_material_on_the_left(seed_scene):
+    # A scanner whose rows run the other way (alpha from +12 to -12) mirrors the image:
+    # the curves must come out with the same orientation in the modeling frame.
+    s0 = seed_scene.sensors[0]
+    flipped = cv.Sensor("flip", cv.SphericalDevice(512, 512, (12.0, -12.0), (-14.0, 14.0)), s0.pose)
+    a = cv.extract_sections(seed_scene.scan_sensor(s0), SEED_PLANES)
+    b = cv.extract_sections(seed_scene.scan_sensor(flipped), SEED_PLANES)
+    for k in (10, 50, 100):
+        for ca in a[k]:
+            # the curve of b that shares ca's middle point runs the same way
+            mid = ca.points[len(ca) // 2]
+            cb = min(b[k], key=lambda c: np.linalg.norm(c.points - mid, axis=1).min())
+            i = int(np.argmin(np.linalg.norm(cb.points - mid, axis=1)))
+            ta = ca.points[min(len(ca) // 2 + 1, len(ca) - 1)] - ca.points[max(len(ca) // 2 - 1, 0)]
+            tb = cb.points[min(i + 1, len(cb) - 1)] - cb.points[max(i - 1, 0)]
+            assert ta @ tb > 0
+
+
+def test_sections_cli(seed_scene, tmp_path, capsys):
+    import json
+
+    from crossview.cli.main import main
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[0])
+    view.save(tmp_path / "v.npz")
+    out = tmp_path / "s.json"
+    assert main(["sections", str(tmp_path / "v.npz"), "--planes", "z:0.25:59.75:0.5", "-o", str(out), "-q"]) == 0
+    data = json.loads(out.read_text())
+    assert data["format"] == "crossview-sections" and len(data["planes"]) == 120
+    direct = cv.extract_sections(view, SEED_PLANES)
+    assert sum(len(p["curves"]) for p in data["planes"]) == len(direct.curves)
+    first = next(p for p in data["planes"] if p["curves"])
+    assert set(first["curves"][0]) == {"closed", "points", "end_reasons"}
+    assert main(["sections", str(tmp_path / "v.npz"), "--planes", "z:1:0:1", "-o", str(out)]) == 2
+    assert "stop: must not be below start" in capsys.readouterr().err
+    assert main(["sections", str(tmp_path / "none.npz"), "--planes", "z:0:1:1", "-o", str(out)]) == 2

@@ -56,8 +56,10 @@ class Curve:
 
     def __post_init__(self):
         for name in ("points", "points2d", "pixels", "ranges"):
-            a = np.array(getattr(self, name), dtype=np.float64)  # a private copy, then frozen
-            a.setflags(write=False)
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.flags.writeable:  # someone else's array: take a private copy, then freeze it
+                a = a.copy()
+                a.setflags(write=False)
             object.__setattr__(self, name, a)
         if self.closed and self.end_reasons:
             raise InputError("curve: a closed curve has no end reasons")

@@ -307,6 +307,8 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
             plane = family[int(plane_of[c])]
             Q[sl] = plane.to_2d(X[sl])
             P[sl] = plane.to_3d(Q[sl])
+    for a in (P, Q, pix, rng):
+        a.setflags(write=False)  # the curves share these arrays as read-only views
     bounds = family.bounds
     per_plane = [[] for _ in range(len(family))]
     names = K.REASONS
