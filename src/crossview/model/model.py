@@ -1,0 +1,329 @@
+"""The cross-section model: contours on a plane family, updated on-line view by view."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..rangeimage import RangeImage
+from ..sections import Curve, Sections, extract_sections
+from ..sections.planes import PlaneFamily
+from ..sections.extract import _as_family
+from .pieces import Piece, absorb_redundant, close_small_gaps, merge_curve
+
+__all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
+
+
+@dataclass(frozen=True)
+class Gap:
+    """An unmeasured stretch of contour between the tail of one piece and the head of the next.
+
+    Attributes
+    ----------
+    plane : int
+    start, end : (3,) float64, model units
+        The gap's end points (the measured tail it starts from, the head it runs to).
+    length : float, model units
+        Estimated length of the unmeasured contour: the straight distance between
+        ``start`` and ``end`` (never shorter than it, by definition; the true
+        contour can only be longer).
+    reasons : (str, str)
+        Why the measured pieces end there (``jump``, ``missing``, ``border``, ``bound``).
+    """
+
+    plane: int
+    start: np.ndarray
+    end: np.ndarray
+    length: float
+    reasons: tuple
+
+    def to_dict(self) -> dict:
+        return {"plane": self.plane, "start": self.start.tolist(), "end": self.end.tolist(),
+                "length": self.length, "reasons": list(self.reasons)}
+
+
+@dataclass(frozen=True)
+class UpdateSummary:
+    """What one ``update`` did."""
+
+    view: str
+    skipped: bool
+    seconds_extract: float
+    seconds_fuse: float
+    points_added: int
+    new_length: float
+    gaps_closed: int
+    completeness: float
+
+
+class CrossSectionModel:
+    """A cross-section model of one object on a family of planes, fused on-line.
+
+    Parameters
+    ----------
+    planes : PlaneFamily (or anything ``extract_sections`` accepts)
+    units : str, optional
+        Fixed by the first view when not given; later views must agree.
+
+    Notes
+    -----
+    ``model[k]`` is plane k's list of :class:`~crossview.sections.Curve`
+    (material on the left; closed loops counter-clockwise for outer
+    boundaries, clockwise for holes, seen from the plane's +normal).
+    Adding a view whose ranges and pose were added before changes nothing.
+    """
+
+    def __init__(self, planes, units: str | None = None):
+        self.planes = _as_family(planes)
+        self.units = units
+        self._pieces: list[list[Piece]] = [[] for _ in range(len(self.planes))]
+        self._seen: list[str] = []  # content hashes of the views fused, in order
+        self.views: list[str] = []
+
+    # -- updating -----------------------------------------------------------
+    @staticmethod
+    def view_hash(view: RangeImage) -> str:
+        h = hashlib.sha256()
+        h.update(view.ranges.tobytes())
+        h.update(view.pose.matrix.tobytes())
+        h.update(repr(view.device.to_dict()).encode())
+        return h.hexdigest()
+
+    def update(self, view: RangeImage, sections: Sections | None = None) -> UpdateSummary:
+        """Fuse one view: S_n = S_(n-1) OR s_n on every plane."""
+        if not isinstance(view, RangeImage):
+            raise InputError(f"view: expected a RangeImage, got {type(view).__name__}")
+        if self.units is None:
+            self.units = view.units
+        elif view.units != self.units:
+            raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
+        key = self.view_hash(view)
+        if key in self._seen:
+            return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        t0 = time.perf_counter()
+        if sections is None:
+            sections = extract_sections(view, self.planes)
+        t1 = time.perf_counter()
+        sigma_r = _range_sigma(view)
+        gaps_before = len(self.gaps())
+        added = 0
+        new_len = 0.0
+        step = view.device.angular_step()
+        for k in range(len(self.planes)):
+            curves = sections[k]
+            if not curves:
+                continue
+            pieces = self._pieces[k]
+            beam_dir = None
+            for c in curves:
+                if len(c) < 2:
+                    continue
+                new = _observation(c, self.planes[k], view, step, sigma_r)
+                pieces, grown = merge_curve(pieces, new)
+                new_len += grown
+                added += len(c)
+            self._pieces[k] = absorb_redundant(close_small_gaps(pieces))
+            del beam_dir
+        self._seen.append(key)
+        self.views.append(view.name)
+        t2 = time.perf_counter()
+        closed = max(gaps_before - len(self.gaps()), 0)
+        return UpdateSummary(view.name, False, t1 - t0, t2 - t1, added, new_len, closed, self.completeness)
+
+    # -- access ---------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.planes)
+
+    def __getitem__(self, k) -> list[Curve]:
+        plane = self.planes[k]
+        out = []
+        for p in self._pieces[k]:
+            q = p.pts
+            ends = () if p.closed else (p.head, p.tail)
+            nan = np.full((len(q), 2), np.nan)
+            out.append(Curve(plane.to_3d(q), q, p.closed, ends, k, nan, np.full(len(q), np.nan), "model"))
+        return out
+
+    @property
+    def num_points(self) -> int:
+        return sum(len(p) for ps in self._pieces for p in ps)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of geometry held: points, weights, footprints and sigmas."""
+        return sum(p.pts.nbytes + p.w.nbytes + p.fp.nbytes + p.sig.nbytes for ps in self._pieces for p in ps)
+
+    # -- gaps and completeness --------------------------------------------------
+    def gaps(self, plane: int | None = None) -> list[Gap]:
+        """Every open end pair: each piece's tail to the head that follows it on its plane."""
+        ks = range(len(self.planes)) if plane is None else [plane]
+        out = []
+        for k in ks:
+            opened = [p for p in self._pieces[k] if not p.closed]
+            if not opened:
+                continue
+            tails = np.array([p.pts[-1] for p in opened])
+            heads = np.array([p.pts[0] for p in opened])
+            cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
+            from scipy.optimize import linear_sum_assignment
+
+            rows, cols = linear_sum_assignment(cost)
+            pl = self.planes[k]
+            for a, b in zip(rows, cols):
+                out.append(Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
+                               (opened[a].tail, opened[b].head)))
+        return out
+
+    def plane_completeness(self, k: int) -> float:
+        measured = sum(p.length for p in self._pieces[k])
+        if measured == 0:
+            return 0.0
+        gap = sum(g.length for g in self.gaps(k))
+        return measured / (measured + gap)
+
+    def plane_closed(self, k: int) -> bool:
+        ps = self._pieces[k]
+        return bool(ps) and all(p.closed for p in ps)
+
+    @property
+    def closed_planes(self) -> int:
+        return sum(self.plane_closed(k) for k in range(len(self.planes)))
+
+    @property
+    def completeness(self) -> float:
+        """Measured contour length over measured plus gap length, all planes (0..1)."""
+        measured = sum(p.length for ps in self._pieces for p in ps)
+        if measured == 0:
+            return 0.0
+        gap = sum(g.length for g in self.gaps())
+        return measured / (measured + gap)
+
+    @property
+    def complete(self) -> bool:
+        """Every plane holds at least one loop and no open piece."""
+        return self.closed_planes == len(self.planes)
+
+    # -- geometry -----------------------------------------------------------
+    def area(self, k: int) -> float | None:
+        """Material area on plane k (outer loops minus holes), or None while it is open."""
+        if not self.plane_closed(k):
+            return None
+        total = 0.0
+        for p in self._pieces[k]:
+            x, y = p.pts[:, 0], p.pts[:, 1]
+            total += 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+        return total
+
+    def _positions(self) -> np.ndarray:
+        """Each plane's position along the family's direction (parallel families)."""
+        from ..sections.planes import ParallelPlanes
+
+        if not isinstance(self.planes, ParallelPlanes):
+            raise InputError("volume: only defined for a parallel plane family")
+        return np.asarray(self.planes.heights, float)
+
+    @property
+    def volume(self) -> float | None:
+        """Volume between the first and last planes (trapezoidal rule), or None while incomplete."""
+        if not self.complete:
+            return None
+        areas = np.array([self.area(k) for k in range(len(self.planes))])
+        return _integrate(self._positions(), areas)
+
+    @property
+    def volume_bounds(self) -> tuple[float, float]:
+        """(low, high): closed planes count their area; open planes count 0 (low) and the area of
+        their pieces' bounding box grown by the gaps (high) -- see docs/model.md."""
+        z = self._positions()
+        lo = np.zeros(len(z))
+        hi = np.zeros(len(z))
+        for k in range(len(z)):
+            a = self.area(k)
+            if a is not None:
+                lo[k] = hi[k] = a
+            elif self._pieces[k]:
+                pts = np.vstack([p.pts for p in self._pieces[k]])
+                gap = sum(g.length for g in self.gaps(k))
+                ext = np.ptp(pts, axis=0) + 2 * gap
+                hi[k] = float(ext[0] * ext[1])
+            else:
+                hi[k] = np.inf
+        return _integrate(z, lo), _integrate(z, hi)
+
+    @property
+    def surface_area(self) -> float:
+        """Lateral area between consecutive planes (perimeter trapezoids) plus the two end caps."""
+        z = self._positions()
+        per = np.array([sum(p.length for p in ps) for ps in self._pieces])
+        lateral = _integrate(z, per)
+        caps = sum(a for a in (self.area(0), self.area(len(z) - 1)) if a is not None)
+        return float(lateral + caps)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64 bounding box of every contour point; NaN when empty."""
+        pts = [self.planes[k].to_3d(p.pts) for k, ps in enumerate(self._pieces) for p in ps]
+        if not pts:
+            return np.full((2, 3), np.nan)
+        allp = np.vstack(pts)
+        return np.array([allp.min(axis=0), allp.max(axis=0)])
+
+    def to_mesh(self, **kw):
+        """A watertight triangle mesh through the closed contours (see mesh.contours_to_mesh)."""
+        from .mesh import contours_to_mesh
+
+        return contours_to_mesh(self, **kw)
+
+    def __repr__(self):
+        return (f"<CrossSectionModel {len(self.planes)} planes, {len(self.views)} views, "
+                f"{self.closed_planes} closed, completeness {self.completeness:.3f}>")
+
+
+def _integrate(z, values):
+    z = np.asarray(z, float)
+    v = np.asarray(values, float)
+    if len(z) < 2:
+        return 0.0
+    order = np.argsort(z)
+    z, v = z[order], v[order]
+    return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(z)))
+
+
+def _range_sigma(view: RangeImage) -> float:
+    n = view.noise
+    if n is None:
+        return 0.0
+    r = float(np.nanmedian(view.ranges)) if view.valid.any() else 0.0
+    return float(n.sigma + n.sigma_proportional * r + n.quantization / math.sqrt(12.0))
+
+
+def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float) -> Piece:
+    """A curve as a new piece with per-point footprint, position sigma and weight."""
+    q = c.points2d
+    fp = c.ranges * step
+    # In-plane angle between each point's beam and the contour normal: range errors move the
+    # point across the contour by sigma_r / cos(that angle).
+    beam = c.points - view.pose.translation
+    b2 = plane.to_2d(plane.origin + beam)  # in-plane components of the beam
+    b2 /= np.maximum(np.linalg.norm(b2, axis=1, keepdims=True), 1e-12)
+    t = np.gradient(q, axis=0) if len(q) > 2 else np.diff(q, axis=0).repeat(len(q), axis=0)[: len(q)]
+    nrm = np.column_stack([-t[:, 1], t[:, 0]])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    cos = np.clip(np.abs(np.einsum("ij,ij->i", b2, nrm)), 0.1, 1.0)
+    sig = np.sqrt((sigma_r / cos) ** 2 + (0.05 * fp) ** 2)
+    w = 1.0 / sig ** 2
+    # Ends are where errors live (grazing samples, mixed pixels): down-weight the last three points.
+    ramp = np.ones(len(q))
+    for i, f in enumerate((0.25, 0.5, 0.75)):
+        if i < len(q) // 2:
+            if c.end_reasons:
+                ramp[i] = min(ramp[i], f)
+                ramp[-1 - i] = min(ramp[-1 - i], f)
+    w = w * ramp
+    head, tail = c.end_reasons if c.end_reasons else ("", "")
+    return Piece(q, w, fp, sig, c.closed, head, tail)

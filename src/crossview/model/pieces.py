@@ -1,0 +1,339 @@
+"""Fusion of curve sections on one plane: pieces of contour, merged view by view.
+
+A *piece* is an oriented polyline in the plane's (u, v) coordinates (material
+on its left) with, per point, an information weight (1 / variance of its
+position across the contour), its sensor footprint and position sigma. A
+plane's contour is a list of pieces; closed pieces are finished loops.
+
+Merging a new observation (a curve from one view) into a plane:
+
+1. Each new point is *overlapping* when it lies within the joint tolerance
+   ``3 * sqrt(sigma_new^2 + sigma_old^2) + footprint_new + footprint_old``
+   of an existing piece running the same way (tangents agree: thin walls,
+   whose two faces run opposite ways, never merge).
+2. Overlapping stretches are redundant: their information is folded into the
+   existing points (weighted averages towards the new curve), then dropped.
+3. New stretches extend a piece past its head or tail, join two pieces, close
+   a loop, or stand alone when they touch nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["Piece", "merge_curve", "close_small_gaps"]
+
+#: Tangents of two observations of the same stretch agree at least this well (cosine).
+_SAME_WAY = 0.3
+#: Overlap/free runs shorter than this many points are absorbed by their neighbours (noise).
+_MIN_RUN = 3
+#: A run ending within this many points of a piece's end counts as reaching that end.
+_END_SLACK = 3
+
+
+class Piece:
+    """One oriented stretch of contour on a plane (mutable, owned by the model)."""
+
+    __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail")
+
+    def __init__(self, pts, w, fp, sig, closed=False, head="missing", tail="missing"):
+        self.pts = np.asarray(pts, float)
+        self.w = np.asarray(w, float)
+        self.fp = np.asarray(fp, float)
+        self.sig = np.asarray(sig, float)
+        self.closed = bool(closed)
+        self.head = head  # end reason at the first point
+        self.tail = tail  # end reason at the last point
+
+    def __len__(self):
+        return len(self.pts)
+
+    @property
+    def length(self) -> float:
+        q = np.vstack([self.pts, self.pts[:1]]) if self.closed else self.pts
+        return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+
+    def copy(self) -> "Piece":
+        return Piece(self.pts.copy(), self.w.copy(), self.fp.copy(), self.sig.copy(), self.closed, self.head,
+                     self.tail)
+
+    def sub(self, a: int, b: int) -> "Piece":
+        """Points a..b-1 as an open piece (ends inherit where they are the piece's own ends)."""
+        return Piece(self.pts[a:b], self.w[a:b], self.fp[a:b], self.sig[a:b], False,
+                     self.head if a == 0 else "missing", self.tail if b == len(self) else "missing")
+
+
+def _concat(parts, closed=False):
+    parts = [p for p in parts if len(p)]
+    head = parts[0].head
+    tail = parts[-1].tail
+    return Piece(np.vstack([p.pts for p in parts]), np.concatenate([p.w for p in parts]),
+                 np.concatenate([p.fp for p in parts]), np.concatenate([p.sig for p in parts]), closed,
+                 head if not closed else "", tail if not closed else "")
+
+
+def _tangents(pts, closed):
+    n = len(pts)
+    if n < 2:
+        return np.zeros((n, 2))
+    if closed:
+        t = np.roll(pts, -1, axis=0) - np.roll(pts, 1, axis=0)
+    else:
+        t = np.empty_like(pts)
+        t[1:-1] = pts[2:] - pts[:-2]
+        t[0] = pts[1] - pts[0]
+        t[-1] = pts[-1] - pts[-2]
+    norm = np.linalg.norm(t, axis=1, keepdims=True)
+    return t / np.where(norm > 0, norm, 1.0)
+
+
+def _smooth_runs(flags: np.ndarray) -> np.ndarray:
+    """Flip runs shorter than _MIN_RUN that sit between two runs of the other kind."""
+    f = flags.copy()
+    n = len(f)
+    if n < 2 * _MIN_RUN:
+        return f
+    edges = np.flatnonzero(np.diff(f.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [n]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if b - a < _MIN_RUN and a > 0 and b < n:
+            f[a:b] = not f[a]
+    return f
+
+
+def _project(points, poly):
+    """Closest points on polyline ``poly`` (M, 2) to ``points`` (P, 2): (closest (P, 2), segment, t)."""
+    a = poly[:-1]
+    ab = poly[1:] - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2[L2 == 0] = 1.0
+    best = np.full(len(points), np.inf)
+    out = np.empty((len(points), 2))
+    seg = np.zeros(len(points), int)
+    tt = np.zeros(len(points))
+    for s in range(0, len(points), 512):
+        p = points[s:s + 512, None, :]
+        t = np.clip(np.einsum("psk,sk->ps", p - a, ab) / L2, 0, 1)
+        c = a + t[..., None] * ab
+        d = np.linalg.norm(p - c, axis=-1)
+        k = np.argmin(d, axis=1)
+        r = np.arange(len(k))
+        best[s:s + 512] = d[r, k]
+        out[s:s + 512] = c[r, k]
+        seg[s:s + 512] = k
+        tt[s:s + 512] = t[r, k]
+    return out, seg, tt, best
+
+
+def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
+    """Merge one new observation into a plane's pieces.
+
+    Returns
+    -------
+    pieces : list of Piece
+        The plane's pieces after the merge (closed loops included).
+    new_length : float
+        Length of the new observation that was not seen before (model units).
+    """
+    open_or_closed = [p for p in pieces if len(p) >= 2]
+    if not open_or_closed:
+        return [new], new.length
+    # Nearest existing point for every new point, over all pieces of the plane.
+    all_pts = np.vstack([p.pts for p in open_or_closed])
+    owner = np.concatenate([np.full(len(p), k) for k, p in enumerate(open_or_closed)])
+    local = np.concatenate([np.arange(len(p)) for p in open_or_closed])
+    _, nearest = cKDTree(all_pts).query(new.pts)
+    piece_of = owner[nearest]
+    index_of = local[nearest]
+    t_new = _tangents(new.pts, False)
+    t_all = np.vstack([_tangents(p.pts, p.closed) for p in open_or_closed])
+    # Each vertex's neighbours along its own piece (global indices; ends point to themselves).
+    starts = np.cumsum([0] + [len(p) for p in open_or_closed])
+    prev = np.arange(len(all_pts)) - 1
+    nxt = np.arange(len(all_pts)) + 1
+    for k, p in enumerate(open_or_closed):
+        a, b = starts[k], starts[k + 1]
+        prev[a] = b - 1 if p.closed else a
+        nxt[b - 1] = a if p.closed else b - 1
+    g = nearest
+    dist = np.minimum(_segment_distance(new.pts, all_pts[prev[g]], all_pts[g]),
+                      _segment_distance(new.pts, all_pts[g], all_pts[nxt[g]]))
+    sig_all = np.concatenate([p.sig for p in open_or_closed])
+    fp_all = np.concatenate([p.fp for p in open_or_closed])
+    tol = 3.0 * np.hypot(new.sig, sig_all[g]) + new.fp + fp_all[g]
+    # Tangents of a fragment of a few points say little: there, nearness alone decides.
+    same_way = (np.einsum("ij,ij->i", t_new, t_all[g]) > _SAME_WAY) | (len(new) < 5)
+    overlap = _smooth_runs((dist <= tol) & same_way)
+    # A run of overlap must stay with one piece: split runs where the nearest piece changes.
+    runs = []  # (is_overlap, piece index or -1, i0, i1)
+    i = 0
+    n = len(new)
+    while i < n:
+        j = i
+        if overlap[i]:
+            k = piece_of[i]
+            while j < n and overlap[j] and piece_of[j] == k:
+                j += 1
+            runs.append((True, int(k), i, j))
+        else:
+            while j < n and not overlap[j]:
+                j += 1
+            runs.append((False, -1, i, j))
+        i = j
+    # Fold the overlapping observations into the existing points.
+    for is_ov, k, i0, i1 in runs:
+        if is_ov and i1 - i0 >= 2:
+            _fold(open_or_closed[k], new, i0, i1)
+    # Connect: walk the runs; free runs extend, join or stand alone. Whether an overlap
+    # reaches a piece's head or tail is judged on the pieces as they were before this merge.
+    result = list(open_or_closed)
+    sizes = [len(p) for p in open_or_closed]
+    shift = [0] * len(result)  # points prepended to each piece during this merge
+    alive = [True] * len(result)
+    new_length = 0.0
+    chain = None  # the piece the walk is extending, after an overlap that reached its tail
+    pending_head = None  # a free run before the first overlap
+    for is_ov, k, i0, i1 in runs:
+        if not is_ov:
+            free = new.sub(max(i0 - 1, 0), min(i1 + 1, n))
+            free.head = "missing" if i0 > 0 else new.head
+            free.tail = "missing" if i1 < n else new.tail
+            new_length += new.sub(i0, i1).length
+            if chain is not None:
+                tail = free.tail
+                result[chain] = _concat([result[chain], free.sub(1, len(free))])
+                result[chain].tail = tail
+            else:
+                pending_head = free
+            continue
+        if not alive[k]:
+            chain = None
+            continue
+        orig = open_or_closed[k]
+        j0 = int(index_of[i0])
+        j1 = int(index_of[i1 - 1])
+        at_head = not orig.closed and j0 <= _END_SLACK
+        at_tail = not orig.closed and j1 >= sizes[k] - 1 - _END_SLACK
+        if pending_head is not None:
+            if at_head and chain is None:
+                head = pending_head.head
+                result[k] = _concat([pending_head.sub(0, len(pending_head) - 1), result[k].sub(j0, len(result[k]))])
+                result[k].head = head
+                shift[k] += len(pending_head) - 1 - j0
+            else:
+                result.append(pending_head)
+                alive.append(True)
+                shift.append(0)
+                sizes.append(len(pending_head))
+            pending_head = None
+        if chain is not None and at_head:
+            if chain == k:
+                # the walk came back to its own head: drop the head points it re-observed, close the loop
+                p = result[k]
+                loop = p.sub(j0 + shift[k] + 1, len(p))
+                result[k] = Piece(loop.pts, loop.w, loop.fp, loop.sig, True, "", "")
+                chain = None
+                continue
+            # the walk extended `chain` up to this piece's head: join them
+            p = result[k]
+            tail = p.tail
+            result[chain] = _concat([result[chain], p.sub(j0 + shift[k] + 1, len(p))])
+            result[chain].tail = tail
+            alive[k] = False
+            chain = chain if at_tail else None
+            continue
+        chain = k if at_tail else None
+    if pending_head is not None:
+        result.append(pending_head)
+        alive.append(True)
+    return [p for p, a in zip(result, alive) if a and len(p) >= 2], new_length
+
+
+def _segment_distance(p, a, b):
+    """Distance from points p to segments a-b, row by row (all (N, 2))."""
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def _nearest_index(p: Piece, x, upto=None) -> int:
+    pts = p.pts if upto is None else p.pts[:upto]
+    return int(np.argmin(np.einsum("ij,ij->i", pts - x, pts - x)))
+
+
+def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
+    """Weighted average of piece p's points with the new observation's stretch i0..i1."""
+    seg = new.pts[max(i0 - 1, 0):min(i1 + 1, len(new))]
+    wseg = new.w[max(i0 - 1, 0):min(i1 + 1, len(new))]
+    if len(seg) < 2:
+        return
+    # which of p's points does this stretch cover?
+    closest, s, t, d = _project(p.pts, seg)
+    a_end = np.linalg.norm(p.pts - seg[0], axis=1)
+    tol = 3.0 * np.hypot(p.sig, np.median(new.sig)) + p.fp + np.median(new.fp)
+    covered = (d <= tol) & ~(((s == 0) & (t == 0)) | ((s == len(seg) - 2) & (t == 1)))
+    if not covered.any():
+        return
+    wq = (1 - t) * wseg[s] + t * wseg[np.minimum(s + 1, len(wseg) - 1)]
+    wq = np.where(covered, wq, 0.0)
+    total = p.w + wq
+    p.pts = (p.pts * p.w[:, None] + closest * wq[:, None]) / total[:, None]
+    p.sig = np.sqrt(1.0 / total)
+    p.w = total
+    del a_end
+
+
+def absorb_redundant(pieces: list) -> list:
+    """Drop open pieces that another piece already covers (every point within the joint tolerance).
+
+    Their information is folded into the covering piece first. Fragments of a
+    few points (noise near an edge) are judged by nearness alone.
+    """
+    out = list(pieces)
+    a = 0
+    while a < len(out):
+        p = out[a]
+        if p.closed or len(out) < 2:
+            a += 1
+            continue
+        others = [q for b, q in enumerate(out) if b != a and len(q) >= 2]
+        if not others:
+            a += 1
+            continue
+        merged, grown = merge_curve([q.copy() for q in others], p)
+        if grown == 0.0 and len(merged) == len(others):
+            out = merged  # p added nothing: it was redundant (and is folded in)
+            a = 0
+            continue
+        a += 1
+    return out
+
+
+def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
+    """Close a piece whose tail lies within its ends' tolerance of its own head; join tail-to-head neighbours."""
+    out = list(pieces)
+    changed = True
+    while changed:
+        changed = False
+        for a, p in enumerate(out):
+            if p.closed or len(p) < 3:
+                continue
+            tol = tol_scale * (p.fp[-1] + p.fp[0]) + 3 * np.hypot(p.sig[-1], p.sig[0])
+            if np.linalg.norm(p.pts[-1] - p.pts[0]) <= tol and p.length > 4 * tol:
+                out[a] = Piece(p.pts, p.w, p.fp, p.sig, True, "", "")
+                changed = True
+                break
+            for b, q in enumerate(out):
+                if b == a or q.closed or len(q) < 2:
+                    continue
+                tol = tol_scale * (p.fp[-1] + q.fp[0]) + 3 * np.hypot(p.sig[-1], q.sig[0])
+                if np.linalg.norm(p.pts[-1] - q.pts[0]) <= tol:
+                    out[a] = _concat([p, q])
+                    del out[b]
+                    changed = True
+                    break
+            if changed:
+                break
+    return out
