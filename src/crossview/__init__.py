@@ -24,6 +24,7 @@ from .sensors import GridDevice, NoiseModel, PinholeDevice, Sensor, SphericalDev
 from .rbuffer import RBuffer
 from .rangeimage import RangeImage, load_view
 from .display import floating_horizon, intensity_image
+from .model import CrossSectionModel, Gap
 from .sections import (Curve, GuidePlanes, ParallelPlanes, RadialPlanes, Sections, extract_sections,
                        jump_edge_map, median_ranges, parse_planes)
 
@@ -39,5 +40,6 @@ __all__ = [
     "floating_horizon", "intensity_image",
     "Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
     "jump_edge_map", "median_ranges", "parse_planes",
+    "CrossSectionModel", "Gap",
     "__version__",
 ]

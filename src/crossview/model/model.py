@@ -84,6 +84,7 @@ class CrossSectionModel:
         self._pieces: list[list[Piece]] = [[] for _ in range(len(self.planes))]
         self._seen: list[str] = []  # content hashes of the views fused, in order
         self.views: list[str] = []
+        self._mesh = None  # cached surface of the current state
 
     # -- updating -----------------------------------------------------------
     @staticmethod
@@ -131,6 +132,7 @@ class CrossSectionModel:
             del beam_dir
         self._seen.append(key)
         self.views.append(view.name)
+        self._mesh = None
         t2 = time.perf_counter()
         closed = max(gaps_before - len(self.gaps()), 0)
         return UpdateSummary(view.name, False, t1 - t0, t2 - t1, added, new_len, closed, self.completeness)
@@ -257,12 +259,17 @@ class CrossSectionModel:
 
     @property
     def surface_area(self) -> float:
-        """Lateral area between consecutive planes (perimeter trapezoids) plus the two end caps."""
+        """Area of the surface between the first and last planes, end caps included.
+
+        Complete: the area of :meth:`to_mesh`. Incomplete: an estimate from the measured
+        contour lengths integrated along the planes (it counts no horizontal faces and no
+        slope, so it is low).
+        """
+        if self.complete:
+            return float(self.to_mesh().area)
         z = self._positions()
         per = np.array([sum(p.length for p in ps) for ps in self._pieces])
-        lateral = _integrate(z, per)
-        caps = sum(a for a in (self.area(0), self.area(len(z) - 1)) if a is not None)
-        return float(lateral + caps)
+        return _integrate(z, per)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -274,10 +281,18 @@ class CrossSectionModel:
         return np.array([allp.min(axis=0), allp.max(axis=0)])
 
     def to_mesh(self, **kw):
-        """A watertight triangle mesh through the closed contours (see mesh.contours_to_mesh)."""
+        """A watertight triangle mesh through the closed contours (see mesh.contours_to_mesh).
+
+        Raises InputError while the model is incomplete. The default mesh is cached
+        until the next update.
+        """
         from .mesh import contours_to_mesh
 
-        return contours_to_mesh(self, **kw)
+        if kw:
+            return contours_to_mesh(self, **kw)
+        if self._mesh is None:
+            self._mesh = contours_to_mesh(self)
+        return self._mesh.copy()
 
     def __repr__(self):
         return (f"<CrossSectionModel {len(self.planes)} planes, {len(self.views)} views, "

@@ -103,27 +103,29 @@ def _smooth_runs(flags: np.ndarray) -> np.ndarray:
 
 
 def _project(points, poly):
-    """Closest points on polyline ``poly`` (M, 2) to ``points`` (P, 2): (closest (P, 2), segment, t)."""
-    a = poly[:-1]
-    ab = poly[1:] - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    L2[L2 == 0] = 1.0
-    best = np.full(len(points), np.inf)
-    out = np.empty((len(points), 2))
-    seg = np.zeros(len(points), int)
-    tt = np.zeros(len(points))
-    for s in range(0, len(points), 512):
-        p = points[s:s + 512, None, :]
-        t = np.clip(np.einsum("psk,sk->ps", p - a, ab) / L2, 0, 1)
-        c = a + t[..., None] * ab
-        d = np.linalg.norm(p - c, axis=-1)
-        k = np.argmin(d, axis=1)
-        r = np.arange(len(k))
-        best[s:s + 512] = d[r, k]
-        out[s:s + 512] = c[r, k]
-        seg[s:s + 512] = k
-        tt[s:s + 512] = t[r, k]
-    return out, seg, tt, best
+    """Closest points on polyline ``poly`` (M, 2) to ``points`` (P, 2).
+
+    Returns (closest (P, 2), segment index (P,), parameter t (P,), distance (P,)).
+    The nearest vertex (a KD-tree) picks the two candidate segments around it.
+    """
+    m = len(poly)
+    _, v = cKDTree(poly).query(points)
+    s0 = np.clip(v - 1, 0, m - 2)
+    s1 = np.clip(v, 0, m - 2)
+    out = []
+    for s in (s0, s1):
+        a = poly[s]
+        ab = poly[s + 1] - a
+        L2 = np.einsum("ij,ij->i", ab, ab)
+        t = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
+        c = a + t[:, None] * ab
+        out.append((c, s, t, np.linalg.norm(points - c, axis=1)))
+    pick = out[1][3] < out[0][3]
+    closest = np.where(pick[:, None], out[1][0], out[0][0])
+    seg = np.where(pick, out[1][1], out[0][1])
+    t = np.where(pick, out[1][2], out[0][2])
+    d = np.where(pick, out[1][3], out[0][3])
+    return closest, seg, t, d
 
 
 def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
@@ -191,6 +193,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     sizes = [len(p) for p in open_or_closed]
     shift = [0] * len(result)  # points prepended to each piece during this merge
     alive = [True] * len(result)
+    joined_into = {}
     new_length = 0.0
     chain = None  # the piece the walk is extending, after an overlap that reached its tail
     pending_head = None  # a free run before the first overlap
@@ -207,14 +210,15 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
             else:
                 pending_head = free
             continue
-        if not alive[k]:
-            chain = None
-            continue
         orig = open_or_closed[k]
         j0 = int(index_of[i0])
         j1 = int(index_of[i1 - 1])
         at_head = not orig.closed and j0 <= _END_SLACK
         at_tail = not orig.closed and j1 >= sizes[k] - 1 - _END_SLACK
+        if not alive[k]:
+            # k was joined onto the end of `joined_into[k]` earlier in this walk: its tail is that piece's tail
+            chain = joined_into[k] if (at_tail and joined_into[k] == chain) else None
+            continue
         if pending_head is not None:
             if at_head and chain is None:
                 head = pending_head.head
@@ -241,6 +245,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
             result[chain] = _concat([result[chain], p.sub(j0 + shift[k] + 1, len(p))])
             result[chain].tail = tail
             alive[k] = False
+            joined_into[k] = chain
             chain = chain if at_tail else None
             continue
         chain = k if at_tail else None
@@ -271,7 +276,6 @@ def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
         return
     # which of p's points does this stretch cover?
     closest, s, t, d = _project(p.pts, seg)
-    a_end = np.linalg.norm(p.pts - seg[0], axis=1)
     tol = 3.0 * np.hypot(p.sig, np.median(new.sig)) + p.fp + np.median(new.fp)
     covered = (d <= tol) & ~(((s == 0) & (t == 0)) | ((s == len(seg) - 2) & (t == 1)))
     if not covered.any():
@@ -282,7 +286,6 @@ def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
     p.pts = (p.pts * p.w[:, None] + closest * wq[:, None]) / total[:, None]
     p.sig = np.sqrt(1.0 / total)
     p.w = total
-    del a_end
 
 
 def absorb_redundant(pieces: list) -> list:

@@ -1,0 +1,226 @@
+"""Multi-view fusion against the solids' exact slices and volumes."""
+
+import numpy as np
+import pytest
+import shapely
+from scipy.spatial import cKDTree
+
+import crossview as cv
+from conftest import spherical_sensor
+
+PLANES = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
+
+
+def slab_volume(solid, planes):
+    z0, z1 = float(planes.heights.min()), float(planes.heights.max())
+    return (solid & cv.box([0, 0, 0.5 * (z0 + z1)], [1e4, 1e4, z1 - z0])).volume
+
+
+def contour_errors(model, solid):
+    d = []
+    for k, plane in enumerate(model.planes):
+        b = solid.section(plane).boundary
+        for c in model[k]:
+            d.append(shapely.distance(shapely.points(c.points2d), b))
+    return np.concatenate(d)
+
+
+def true_coverage(model, solid, k, footprint):
+    """Fraction of the exact contour's length within ``footprint`` of the model's curves on plane k."""
+    exact = solid.section(model.planes[k]).boundary
+    if exact.length == 0:
+        return 1.0
+    samples = shapely.line_interpolate_point(exact, np.arange(0, exact.length, 0.1))
+    curves = [np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d for c in model[k]]
+    if not curves:
+        return 0.0
+    d = shapely.distance(samples, shapely.MultiLineString(curves))
+    return float(np.mean(d <= footprint))
+
+
+def build(views, planes=PLANES):
+    model = cv.CrossSectionModel(planes)
+    states = []
+    for v in views:
+        model.update(v)
+        states.append((model.complete, model.completeness, len(model.gaps()), model.closed_planes))
+    return model, states
+
+
+@pytest.fixture(scope="module")
+def seed_views(seed_scene):
+    return seed_scene.scan()
+
+
+@pytest.fixture(scope="module")
+def seed_model(seed_views):
+    return build(seed_views)
+
+
+@pytest.fixture(scope="module")
+def noisy(seed_scene):
+    views = [seed_scene.scan_sensor(cv.Sensor(s.name, s.device, s.pose, noise=cv.NoiseModel(sigma=0.1, seed=k)))
+             for k, s in enumerate(seed_scene.sensors)]
+    return views, build(views)[0]
+
+
+def test_after_view_one_the_model_is_incomplete_and_lists_its_gaps(seed_views):
+    model = cv.CrossSectionModel(PLANES)
+    summary = model.update(seed_views[0])
+    assert not summary.skipped and summary.points_added > 10000
+    assert not model.complete and model.volume is None
+    assert 0.3 < model.completeness < 0.9
+    gaps = model.gaps()
+    assert len(gaps) >= len(PLANES)  # at least one gap on every plane the view crosses
+    for g in gaps:
+        assert g.length >= np.linalg.norm(g.end - g.start) - 1e-9
+        assert all(r in ("jump", "missing", "border", "bound") for r in g.reasons)
+        assert np.isclose(g.start[2], PLANES.heights[g.plane]) and np.isclose(g.end[2], PLANES.heights[g.plane])
+    lo, hi = model.volume_bounds
+    assert lo <= hi
+
+
+def test_seed_complete_after_three_views(seed_scene, seed_model):
+    model, states = seed_model
+    assert [s[0] for s in states] == [False, False, True]
+    assert states[0][1] < states[1][1] < states[2][1]  # completeness grows view by view
+    assert len(model) == len(PLANES)
+    for k in range(len(model)):
+        curves = model[k]
+        assert len(curves) == 1 and curves[0].closed and curves[0].signed_area > 0
+    assert model.completeness == 1.0 and model.complete and model.gaps() == []
+    exact = slab_volume(seed_scene.solid, PLANES)
+    assert abs(model.volume / exact - 1) < 0.002
+    assert model.volume_bounds == (pytest.approx(model.volume), pytest.approx(model.volume))
+    d = contour_errors(model, seed_scene.solid)
+    assert np.mean(d <= 0.05) >= 0.99
+    mesh = model.to_mesh()
+    assert mesh.is_watertight
+    assert abs(mesh.volume / exact - 1) < 0.005
+    lo, hi = model.bounds
+    assert np.allclose(lo[:2], [-50, -40], atol=0.2) and np.allclose(hi[:2], [50, 40], atol=0.2)
+
+
+def test_areas_match_exact_slices(seed_scene, seed_model):
+    model, _ = seed_model
+    for k in range(0, len(model), 7):
+        exact = seed_scene.solid.section(model.planes[k]).area
+        assert abs(model.area(k) / exact - 1) < 2e-3
+
+
+def test_completeness_is_honest(seed_scene, seed_views):
+    footprint = 300 * seed_views[0].device.angular_step()
+    model = cv.CrossSectionModel(PLANES)
+    for n, view in enumerate(seed_views):
+        model.update(view)
+        for k in range(0, len(model), 5):
+            cov = true_coverage(model, seed_scene.solid, k, footprint)
+            if model.plane_closed(k):
+                assert cov >= 0.995, (n, k, cov)
+            else:
+                # every gap's estimate is the straight distance: never longer than the true missing contour
+                assert model.plane_completeness(k) >= cov - 0.01
+    total = np.mean([true_coverage(model, seed_scene.solid, k, footprint) for k in range(len(model))])
+    assert model.complete and abs(model.completeness - total) < 0.005
+
+
+def test_noise_averages_down(seed_scene, noisy):
+    views, model = noisy
+    assert model.complete
+    exact = slab_volume(seed_scene.solid, PLANES)
+    assert abs(model.volume / exact - 1) < 0.005
+    d = contour_errors(model, seed_scene.solid)
+    assert np.sqrt(np.mean(d ** 2)) <= 0.1
+    # Where two or more views saw the same stretch, the fused contour is better than where one did.
+    per_view = [cv.extract_sections(v, PLANES) for v in views]
+    overlap, single = [], []
+    for k in range(0, len(PLANES), 3):
+        b = seed_scene.solid.section(PLANES[k]).boundary
+        trees = [cKDTree(np.vstack([c.points2d for c in s[k]])) for s in per_view if s[k]]
+        for c in model[k]:
+            seen = sum((t.query(c.points2d)[0] < 0.5).astype(int) for t in trees)
+            err = shapely.distance(shapely.points(c.points2d), b)
+            overlap.append(err[seen >= 2])
+            single.append(err[seen == 1])
+    rms_overlap = np.sqrt(np.mean(np.concatenate(overlap) ** 2))
+    rms_single = np.sqrt(np.mean(np.concatenate(single) ** 2))
+    assert len(np.concatenate(overlap)) > 1000 and rms_overlap < 0.9 * rms_single
+
+
+def test_view_order_and_repeats_do_not_matter(seed_scene, seed_views, seed_model):
+    model, _ = seed_model
+    shuffled, _ = build([seed_views[2], seed_views[0], seed_views[1]])
+    again = cv.CrossSectionModel(PLANES)
+    for v in (seed_views[1], seed_views[1], seed_views[0], seed_views[2], seed_views[0]):
+        again.update(v)
+    assert again.views == ["view2", "view1", "view3"]
+    for other in (shuffled, again):
+        assert other.complete
+        assert abs(other.volume / model.volume - 1) < 5e-4
+        for k in range(0, len(PLANES), 4):
+            a, b = model[k][0], other[k][0]
+            ring_a = shapely.LinearRing(a.points2d)
+            ring_b = shapely.LinearRing(b.points2d)
+            for pts, ring in ((a.points2d, ring_b), (b.points2d, ring_a)):
+                d = shapely.distance(shapely.points(pts), ring)
+                assert np.mean(d < 0.02) > 0.99 and d.max() < 0.3  # within a footprint everywhere
+    before = model.num_points
+    assert model.update(seed_views[0]).skipped and model.num_points == before
+
+
+def ring_of_sensors(target, count, distance, elevation, rows=400, cols=400, fov=14.0, phase=0.0):
+    out = []
+    for k in range(count):
+        a = np.radians(phase + 360.0 * k / count)
+        e = np.radians(elevation)
+        p = np.asarray(target) + distance * np.array([np.cos(a) * np.cos(e), np.sin(a) * np.cos(e), np.sin(e)])
+        out.append(spherical_sensor(p, target, rows=rows, cols=cols, alpha=(-fov, fov), beta=(-fov, fov),
+                                    name=f"s{k}"))
+    return out
+
+
+def test_torus_gives_outer_and_inner_loops():
+    R, r = 30.0, 10.0
+    torus = cv.torus([0, 0, 0], [0, 0, 1], R, r)
+    sensors = ring_of_sensors([0, 0, 0], 4, 260.0, 40.0)
+    views = cv.Scene([("torus", torus)], sensors).scan()
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 1.0, 8.0, 1.0)
+    model, _ = build(views, planes)
+    assert model.complete
+    for k, z in enumerate(planes.heights):
+        loops = sorted(model[k], key=lambda c: c.signed_area)
+        assert len(loops) == 2 and all(c.closed for c in loops)
+        inner, outer = loops
+        half = np.sqrt(r * r - z * z)
+        assert inner.signed_area < 0 < outer.signed_area
+        assert np.isclose(outer.signed_area, np.pi * (R + half) ** 2, rtol=3e-3)
+        assert np.isclose(-inner.signed_area, np.pi * (R - half) ** 2, rtol=5e-3)
+        assert np.isclose(model.area(k), torus.section(planes[k]).area, rtol=3e-3)
+    mesh = model.to_mesh()
+    assert mesh.is_watertight and mesh.euler_number == 0  # a ring: genus one
+    assert abs(mesh.volume / slab_volume(torus, planes) - 1) < 0.01
+
+
+def test_two_separate_objects_give_two_loops_per_plane():
+    objects = [("ball", cv.sphere([-45, 0, 0], 25)), ("post", cv.cylinder([40, 0, -30], [0, 0, 1], 60, 18))]
+    sensors = ring_of_sensors([0, 0, 0], 4, 300.0, 25.0, fov=18.0, phase=45.0)
+    views = cv.Scene(objects, sensors).scan()
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], -15.0, 15.0, 3.0)
+    model, _ = build(views, planes)
+    assert model.complete
+    solid = cv.union([s for _, s in objects])
+    for k in range(len(planes)):
+        assert len(model[k]) == 2 and all(c.closed and c.signed_area > 0 for c in model[k])
+        assert np.isclose(model.area(k), solid.section(planes[k]).area, rtol=3e-3)
+
+
+def test_bad_input(seed_views):
+    model = cv.CrossSectionModel(PLANES)
+    with pytest.raises(cv.InputError, match="expected a RangeImage"):
+        model.update("view1.npz")
+    model.update(seed_views[0])
+    other = cv.RangeImage(seed_views[1].ranges, seed_views[1].device, seed_views[1].pose, units="m", name="m")
+    with pytest.raises(cv.InputError, match="units 'm' differ"):
+        model.update(other)
+    with pytest.raises(cv.InputError, match="incomplete"):
+        model.to_mesh()
