@@ -74,8 +74,9 @@ def contours_to_mesh(model, cell: float | None = None, max_cells: int = 400):
     v = origin2[1] + cell * verts[:, 1]
     P0 = family.planes[0]
     X = (family.origin + np.outer(u, P0.u) + np.outer(v, P0.v) + np.outer(height, family.normal))
+    # Snapped cap vertices may coincide; merging them would pinch edges, so the
+    # marching-cubes indexing is kept as it is (it shares vertices already).
     mesh = trimesh.Trimesh(X, faces, process=False)
-    mesh.merge_vertices()
     if mesh.volume < 0:
         mesh.invert()
     return mesh

@@ -175,7 +175,12 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
         j = i
         if overlap[i]:
             k = piece_of[i]
-            while j < n and overlap[j] and piece_of[j] == k:
+            j += 1
+            # stay with one piece; cut where the curve passes from its tail onto its own head
+            size = len(open_or_closed[k])
+            while j < n and overlap[j] and piece_of[j] == k and not (
+                    not open_or_closed[k].closed and size > 8 * _END_SLACK
+                    and index_of[j - 1] >= size - 1 - _END_SLACK and index_of[j] <= _END_SLACK):
                 j += 1
             runs.append((True, int(k), i, j))
         else:
@@ -217,6 +222,12 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
         at_tail = not orig.closed and j1 >= sizes[k] - 1 - _END_SLACK
         if not alive[k]:
             # k was joined onto the end of `joined_into[k]` earlier in this walk: its tail is that piece's tail
+            if pending_head is not None:
+                result.append(pending_head)
+                alive.append(True)
+                shift.append(0)
+                sizes.append(len(pending_head))
+                pending_head = None
             chain = joined_into[k] if (at_tail and joined_into[k] == chain) else None
             continue
         if pending_head is not None:
