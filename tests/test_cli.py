@@ -79,3 +79,28 @@ def test_console_command_and_help():
     assert r.returncode == 0 and "example:" in r.stdout and "crossview simulate examples/seed.toml" in r.stdout
     r = subprocess.run([sys.executable, "-m", "crossview", "simulate"], capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_fuse_writes_pictures_mesh_and_report(tmp_path, capsys):
+    import json
+
+    import trimesh
+
+    scene = tmp_path / "ball.toml"
+    lines = ['units = "mm"', "[[object]]", 'name = "ball"', 'shape = "sphere"', "center = [0, 0, 0]", "radius = 30"]
+    for k, (x, y) in enumerate(((200, 0), (-100, 173), (-100, -173))):
+        lines += ["[[sensor]]", f'name = "s{k}"', 'type = "spherical"', f"position = [{x}, {y}, 0]",
+                  "look_at = [0, 0, 0]", "rows = 160", "cols = 160", "alpha = [-12, 12]", "beta = [-12, 12]"]
+    scene.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    assert main(["fuse", str(scene), "--planes", "z:-15:15:5", "-o", str(out), "--mesh", ".ply"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["format"] == "crossview-fuse-report" and len(report["views"]) == 3
+    assert report["complete"] and abs(report["volume_error"]) < 0.01
+    assert (out / "model-after-s0.png").is_file() and (out / "s2-intensity.png").is_file()
+    mesh = trimesh.load(out / "model.ply")
+    assert mesh.is_watertight and abs(mesh.volume / report["exact_volume"] - 1) < 0.02
+    assert "planes closed" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as err:  # argparse rejects an unknown choice with status 2
+        main(["fuse", str(scene), "--planes", "z:-15:15:5", "-o", str(out), "--mesh", ".xyz"])
+    assert err.value.code == 2

@@ -6,11 +6,11 @@ import argparse
 import sys
 
 from ..errors import CrossviewError
-from . import sections, simulate
+from . import fuse, sections, simulate
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (simulate, sections)
+COMMANDS = (simulate, sections, fuse)
 
 
 def build_parser() -> argparse.ArgumentParser:

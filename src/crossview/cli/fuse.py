@@ -1,0 +1,128 @@
+"""``crossview fuse``: the on-line modeling job, view by view, with pictures, mesh and report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+EXAMPLE = """example:
+  crossview fuse examples/seed.toml --planes z:0.25:59.75:0.5 -o out
+      simulates the seed example's three views and fuses them view by view; writes
+      out/view1-intensity.png, out/model-after-view1.png, ..., out/model.stl and out/report.json"""
+
+MESH_TYPES = (".stl", ".ply", ".obj")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "fuse",
+        help="build a cross-section model view by view (pictures, mesh, report)",
+        description="Fuse range images into a cross-section model on-line: after each view, write its "
+                    "intensity picture and a picture of the partial model (curves, gaps in red); at the end, "
+                    "the mesh and a report. A scene file (.toml) is simulated first.",
+        epilog=EXAMPLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEW",
+                   help="a scene file (.toml, simulated) or crossview range-image files (.npz)")
+    p.add_argument("--planes", metavar="SPEC", required=True,
+                   help="AXIS:START:STOP:STEP (AXIS x, y or z) or a plane-family TOML file")
+    p.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder (created if missing)")
+    p.add_argument("--mesh", metavar="EXT", default=".stl", choices=MESH_TYPES,
+                   help="mesh file type: .stl, .ply or .obj (default .stl)")
+    p.add_argument("--no-figures", action="store_true", help="skip the pictures")
+    p.add_argument("-q", "--quiet", action="store_true", help="no per-view lines")
+    p.set_defaults(run=run)
+
+
+def load_inputs(paths):
+    """(views, scene or None) from scene files and range-image files, in order."""
+    from ..rangeimage import load_view
+    from ..scene import load_scene
+
+    views, scene = [], None
+    for path in paths:
+        if str(path).endswith(".toml"):
+            scene = load_scene(path)
+            views.extend(scene.scan())
+        else:
+            views.append(load_view(path))
+    return views, scene
+
+
+def run(args) -> int:
+    from ..display import intensity_image, model_picture, save_png
+    from ..model import CrossSectionModel
+    from ..rangeimage.io import _atomic_write
+    from ..sections import parse_planes
+    from .simulate import prepare_output_dir
+
+    planes = parse_planes(args.planes)
+    out = prepare_output_dir(args.output)
+    t0 = time.perf_counter()
+    views, scene = load_inputs(args.inputs)
+    t_load = time.perf_counter() - t0
+    model = CrossSectionModel(planes)
+    frame = None
+    if scene is not None:
+        lo, hi = scene.solid.bounds
+        frame = [lo, hi]
+    per_view = []
+    for view in views:
+        s = model.update(view)
+        line = (f"{view.name}: {s.seconds_extract * 1e3:.0f} ms extract + {s.seconds_fuse * 1e3:.0f} ms fuse, "
+                f"{s.points_added} curve points, {s.gaps_closed} gaps closed, "
+                f"completeness {100 * s.completeness:.1f}%, {model.closed_planes}/{len(model)} planes closed"
+                + (" (already in the model: skipped)" if s.skipped else ""))
+        if not args.quiet:
+            print(line, file=sys.stderr)
+        per_view.append({"view": view.name, "skipped": s.skipped, "extract_s": s.seconds_extract,
+                         "fuse_s": s.seconds_fuse, "points": s.points_added, "gaps_closed": s.gaps_closed,
+                         "completeness": s.completeness, "gaps": len(model.gaps())})
+        if not args.no_figures:
+            save_png(intensity_image(view.ranges), out / f"{view.name}-intensity.png")
+            save_png(model_picture(model, bounds=frame), out / f"model-after-{view.name}.png")
+    report = {"format": "crossview-fuse-report", "version": 1, "units": model.units, "planes": len(model),
+              "views": per_view, "complete": model.complete, "completeness": model.completeness,
+              "closed_planes": model.closed_planes, "gaps": len(model.gaps()), "volume": model.volume,
+              "volume_bounds": list(model.volume_bounds), "load_s": t_load}
+    if model.complete:
+        t1 = time.perf_counter()
+        mesh = model.to_mesh()
+        path = out / f"model{args.mesh}"
+        data = mesh.export(file_type=args.mesh[1:])
+        _atomic_write(path, lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))
+        report.update(mesh=str(path), mesh_watertight=bool(mesh.is_watertight), mesh_volume=float(mesh.volume),
+                      mesh_s=time.perf_counter() - t1, surface_area=float(mesh.area))
+    if scene is not None:
+        heights = planes.heights if hasattr(planes, "heights") else None
+        if heights is not None:
+            from ..scene import box
+
+            z0, z1 = float(min(heights)), float(max(heights))
+            c = planes.origin + 0.5 * (z0 + z1) * planes.normal
+            slab = scene.solid & box(c, [1e6, 1e6, z1 - z0]).rotated(_align_z(planes.normal)) \
+                if abs(planes.normal[2]) < 1 - 1e-12 else scene.solid & box(c, [1e6, 1e6, z1 - z0])
+            report["exact_volume"] = slab.volume
+            if model.volume is not None:
+                report["volume_error"] = model.volume / slab.volume - 1
+    text = json.dumps(report, indent=2)
+    _atomic_write(out / "report.json", lambda fh: fh.write(text.encode()))
+    summary = (f"{len(views)} views, {model.closed_planes}/{len(model)} planes closed, completeness "
+               f"{100 * model.completeness:.2f}%")
+    if model.volume is not None:
+        summary += f", volume {model.volume:.1f} {model.units}^3"
+        if "exact_volume" in report:
+            summary += f" (exact {report['exact_volume']:.1f}, {100 * report['volume_error']:+.3f}%)"
+    print(summary + f" -> {out}/")
+    return 0
+
+
+def _align_z(normal):
+    """A rotation taking +z to ``normal`` (for the clipping slab of a tilted family)."""
+    from ..scene.solids import _z_to
+
+    return _z_to(normal / (normal @ normal) ** 0.5)
