@@ -161,8 +161,9 @@ def test_view_order_and_repeats_do_not_matter(seed_scene, seed_views, seed_model
             a, b = model[k][0], other[k][0]
             ring_a = shapely.LinearRing(a.points2d)
             ring_b = shapely.LinearRing(b.points2d)
-            for pts, ring in ((a.points2d, ring_b), (b.points2d, ring_a)):
-                d = shapely.distance(shapely.points(pts), ring)
+            for this, ring in ((ring_a, ring_b), (ring_b, ring_a)):
+                samples = shapely.line_interpolate_point(this, np.arange(0, this.length, 0.1))
+                d = shapely.distance(samples, ring)
                 assert np.mean(d < 0.02) > 0.99 and d.max() < 0.3  # within a footprint everywhere
     before = model.num_points
     assert model.update(seed_views[0]).skipped and model.num_points == before

@@ -128,7 +128,9 @@ class CrossSectionModel:
                 pieces, grown = merge_curve(pieces, new)
                 new_len += grown
                 added += len(c)
-            self._pieces[k] = absorb_redundant(close_small_gaps(pieces))
+            # Loops keep the vertices that matter to a quarter of their position sigma.
+            self._pieces[k] = [p.compact(0.25 * float(np.median(p.sig)))
+                               for p in absorb_redundant(close_small_gaps(pieces))]
             del beam_dir
         self._seen.append(key)
         self.views.append(view.name)
@@ -145,7 +147,7 @@ class CrossSectionModel:
         plane = self.planes[k]
         out = []
         for p in self._pieces[k]:
-            q = p.pts
+            q = np.asarray(p.pts, float)
             ends = () if p.closed else (p.head, p.tail)
             nan = np.full((len(q), 2), np.nan)
             out.append(Curve(plane.to_3d(q), q, p.closed, ends, k, nan, np.full(len(q), np.nan), "model"))
@@ -157,8 +159,8 @@ class CrossSectionModel:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of geometry held: points, weights, footprints and sigmas."""
-        return sum(p.pts.nbytes + p.w.nbytes + p.fp.nbytes + p.sig.nbytes for ps in self._pieces for p in ps)
+        """Bytes of geometry held: points (float32), weights (float32) and footprints (float16)."""
+        return sum(p.nbytes for ps in self._pieces for p in ps)
 
     # -- gaps and completeness --------------------------------------------------
     def gaps(self, plane: int | None = None) -> list[Gap]:
@@ -169,8 +171,8 @@ class CrossSectionModel:
             opened = [p for p in self._pieces[k] if not p.closed]
             if not opened:
                 continue
-            tails = np.array([p.pts[-1] for p in opened])
-            heads = np.array([p.pts[0] for p in opened])
+            tails = np.array([p.pts[-1] for p in opened], float)
+            heads = np.array([p.pts[0] for p in opened], float)
             cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
             from scipy.optimize import linear_sum_assignment
 

@@ -33,18 +33,45 @@ _END_SLACK = 3
 
 
 class Piece:
-    """One oriented stretch of contour on a plane (mutable, owned by the model)."""
+    """One oriented stretch of contour on a plane (mutable, owned by the model).
+
+    Points are (N, 2) plane coordinates; ``w`` their information weights
+    (sums of 1 / sigma^2 over the observations), ``sig`` the position sigma
+    across the contour, ``fp`` the sensor footprint there. Between updates the
+    model stores them compactly (:meth:`compact`: float32 points and weights,
+    float16 footprints and sigmas).
+    """
 
     __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail")
 
-    def __init__(self, pts, w, fp, sig, closed=False, head="missing", tail="missing"):
-        self.pts = np.asarray(pts, float)
-        self.w = np.asarray(w, float)
-        self.fp = np.asarray(fp, float)
-        self.sig = np.asarray(sig, float)
+    def __init__(self, pts, w, fp, sig=None, closed=False, head="missing", tail="missing"):
+        self.pts = np.asarray(pts)
+        self.w = np.asarray(w)
+        self.fp = np.asarray(fp)
+        # position sigma across the contour; without one, that of the weights
+        self.sig = 1.0 / np.sqrt(np.asarray(self.w, float)) if sig is None else np.asarray(sig)
         self.closed = bool(closed)
         self.head = head  # end reason at the first point
         self.tail = tail  # end reason at the last point
+
+    @property
+    def nbytes(self) -> int:
+        return self.pts.nbytes + self.w.nbytes + self.fp.nbytes + self.sig.nbytes
+
+    def compact(self, tolerance: float = 0.0) -> "Piece":
+        """Store in float32/float16; a closed loop first drops vertices within ``tolerance``
+        of the polyline through the others (Douglas-Peucker)."""
+        pts, w, fp = self.pts, self.w, self.fp
+        if self.closed and tolerance > 0 and len(pts) > 8:
+            keep = _simplify_closed(np.asarray(pts, float), tolerance)
+            pts, w, fp, sig = pts[keep], w[keep], fp[keep], self.sig[keep]
+        else:
+            sig = self.sig
+        self.pts = np.ascontiguousarray(pts, np.float32)
+        self.w = np.ascontiguousarray(w, np.float32)
+        self.fp = np.ascontiguousarray(fp, np.float16)
+        self.sig = np.ascontiguousarray(sig, np.float16)
+        return self
 
     def __len__(self):
         return len(self.pts)
@@ -68,8 +95,10 @@ def _concat(parts, closed=False):
     parts = [p for p in parts if len(p)]
     head = parts[0].head
     tail = parts[-1].tail
-    return Piece(np.vstack([p.pts for p in parts]), np.concatenate([p.w for p in parts]),
-                 np.concatenate([p.fp for p in parts]), np.concatenate([p.sig for p in parts]), closed,
+    return Piece(np.vstack([np.asarray(p.pts, float) for p in parts]),
+                 np.concatenate([np.asarray(p.w, float) for p in parts]),
+                 np.concatenate([np.asarray(p.fp, float) for p in parts]),
+                 np.concatenate([np.asarray(p.sig, float) for p in parts]), closed,
                  head if not closed else "", tail if not closed else "")
 
 
@@ -293,10 +322,40 @@ def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
         return
     wq = (1 - t) * wseg[s] + t * wseg[np.minimum(s + 1, len(wseg) - 1)]
     wq = np.where(covered, wq, 0.0)
-    total = p.w + wq
-    p.pts = (p.pts * p.w[:, None] + closest * wq[:, None]) / total[:, None]
+    w = np.asarray(p.w, float)
+    total = w + wq
+    p.pts = (np.asarray(p.pts, float) * w[:, None] + closest * wq[:, None]) / total[:, None]
     p.sig = np.sqrt(1.0 / total)
     p.w = total
+
+
+def _simplify_closed(pts: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of a closed polyline's vertices kept by Douglas-Peucker at ``tol``."""
+    n = len(pts)
+    # split the loop at its two mutually farthest-ish vertices, simplify each half
+    far = int(np.argmax(np.einsum("ij,ij->i", pts - pts[0], pts - pts[0])))
+    keep = np.zeros(n, bool)
+    keep[0] = keep[far] = True
+    stack = [(0, far), (far, n)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        p, q = pts[a], pts[b % n]
+        seg = pts[a + 1:b]
+        d = q - p
+        L = np.hypot(*d)
+        if L == 0:
+            dist = np.linalg.norm(seg - p, axis=1)
+        else:
+            dist = np.abs(d[0] * (seg[:, 1] - p[1]) - d[1] * (seg[:, 0] - p[0])) / L
+        i = int(np.argmax(dist))
+        if dist[i] > tol:
+            m = a + 1 + i
+            keep[m] = True
+            stack.append((a, m))
+            stack.append((m, b))
+    return np.flatnonzero(keep)
 
 
 def absorb_redundant(pieces: list) -> list:
