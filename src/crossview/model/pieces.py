@@ -20,6 +20,7 @@ Merging a new observation (a curve from one view) into a plane:
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 __all__ = ["Piece", "merge_curve", "close_small_gaps"]
@@ -62,6 +63,8 @@ class Piece:
         """Store in float32/float16; a closed loop first drops vertices within ``tolerance``
         of the polyline through the others (Douglas-Peucker)."""
         pts, w, fp = self.pts, self.w, self.fp
+        if pts.dtype == np.float32 and w.dtype == np.float32:
+            return self  # untouched since it was last compacted
         if self.closed and tolerance > 0 and len(pts) > 8:
             keep = _simplify_closed(np.asarray(pts, float), tolerance)
             pts, w, fp, sig = pts[keep], w[keep], fp[keep], self.sig[keep]
@@ -331,31 +334,53 @@ def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
 
 def _simplify_closed(pts: np.ndarray, tol: float) -> np.ndarray:
     """Indices of a closed polyline's vertices kept by Douglas-Peucker at ``tol``."""
-    n = len(pts)
-    # split the loop at its two mutually farthest-ish vertices, simplify each half
-    far = int(np.argmax(np.einsum("ij,ij->i", pts - pts[0], pts - pts[0])))
-    keep = np.zeros(n, bool)
-    keep[0] = keep[far] = True
-    stack = [(0, far), (far, n)]
-    while stack:
-        a, b = stack.pop()
+    return np.flatnonzero(_dp_closed(np.ascontiguousarray(pts, np.float64), float(tol)))
+
+
+@njit(cache=True)
+def _dp_closed(pts, tol):
+    n = pts.shape[0]
+    keep = np.zeros(n, np.bool_)
+    # split the loop at vertex 0 and the vertex farthest from it; simplify each half
+    far = 0
+    best = -1.0
+    for i in range(n):
+        d = (pts[i, 0] - pts[0, 0]) ** 2 + (pts[i, 1] - pts[0, 1]) ** 2
+        if d > best:
+            best = d
+            far = i
+    keep[0] = True
+    keep[far] = True
+    stack = np.empty((2 * n + 4, 2), np.int64)
+    top = 0
+    stack[top, 0], stack[top, 1] = 0, far
+    top += 1
+    stack[top, 0], stack[top, 1] = far, n
+    top += 1
+    while top > 0:
+        top -= 1
+        a, b = stack[top, 0], stack[top, 1]
         if b - a < 2:
             continue
-        p, q = pts[a], pts[b % n]
-        seg = pts[a + 1:b]
-        d = q - p
-        L = np.hypot(*d)
-        if L == 0:
-            dist = np.linalg.norm(seg - p, axis=1)
-        else:
-            dist = np.abs(d[0] * (seg[:, 1] - p[1]) - d[1] * (seg[:, 0] - p[0])) / L
-        i = int(np.argmax(dist))
-        if dist[i] > tol:
-            m = a + 1 + i
-            keep[m] = True
-            stack.append((a, m))
-            stack.append((m, b))
-    return np.flatnonzero(keep)
+        px, py = pts[a, 0], pts[a, 1]
+        qx, qy = pts[b % n, 0], pts[b % n, 1]
+        dx, dy = qx - px, qy - py
+        L = np.sqrt(dx * dx + dy * dy)
+        worst, at = -1.0, -1
+        for i in range(a + 1, b):
+            if L == 0.0:
+                d = np.sqrt((pts[i, 0] - px) ** 2 + (pts[i, 1] - py) ** 2)
+            else:
+                d = abs(dx * (pts[i, 1] - py) - dy * (pts[i, 0] - px)) / L
+            if d > worst:
+                worst, at = d, i
+        if worst > tol:
+            keep[at] = True
+            stack[top, 0], stack[top, 1] = a, at
+            top += 1
+            stack[top, 0], stack[top, 1] = at, b
+            top += 1
+    return keep
 
 
 def absorb_redundant(pieces: list) -> list:
