@@ -329,6 +329,7 @@ def test_median_filter_and_jump_edge_map():
     (lambda v: cv.extract_sections(v, SEED_PLANES, jump_edges=np.zeros((3, 3), bool)), "jump_edges"),
     (lambda v: cv.ParallelPlanes([0, 0, 0], [1.0]), "normal: must not be zero"),
     (lambda v: cv.ParallelPlanes([0, 0, 1], []), "heights"),
+    (lambda v: cv.ParallelPlanes([0, 0, 1], [1.0, 2.0, 1.0]), "given twice"),
     (lambda v: cv.GuidePlanes([[0, 0, 0]], 1.0, 1.0), "at least two"),
     (lambda v: cv.GuidePlanes([[0, 0, 0], [1, 0, 0]], -1.0, 1.0), "step"),
     (lambda v: cv.RadialPlanes([0, 0, 0], [0, 0, 1], [0.0], reference=[0, 0, 2]), "reference"),
@@ -337,6 +338,19 @@ def test_bad_input(seed_scene, call, message):
     view = seed_scene.scan_sensor(seed_scene.sensors[0])
     with pytest.raises(cv.InputError, match=message):
         call(view)
+
+
+def test_unevenly_spaced_heights_match_evenly_spaced_ones(seed_scene):
+    # The look-up-table path (uneven levels) must find the same curves as the arithmetic one.
+    view = seed_scene.scan_sensor(seed_scene.sensors[0])
+    even = cv.ParallelPlanes([0, 0, 1], [5.0, 10.0, 15.0, 30.0])
+    uneven = cv.ParallelPlanes([0, 0, 1], [5.0, 10.0, 15.0, 30.0, 30.7])
+    a = cv.extract_sections(view, even)
+    b = cv.extract_sections(view, uneven)
+    for k in range(4):
+        assert len(a[k]) == len(b[k])
+        for ca, cb in zip(a[k], b[k]):
+            assert np.allclose(ca.points, cb.points)
 
 
 @pytest.mark.parametrize("spec,count,first,last", [

@@ -120,7 +120,6 @@ class CrossSectionModel:
             if not curves:
                 continue
             pieces = self._pieces[k]
-            beam_dir = None
             for c in curves:
                 if len(c) < 2:
                     continue
@@ -131,7 +130,6 @@ class CrossSectionModel:
             # Loops keep the vertices that matter to a quarter of their position sigma.
             self._pieces[k] = [p.compact(0.25 * float(np.median(p.sig)))
                                for p in absorb_redundant(close_small_gaps(pieces))]
-            del beam_dir
         self._seen.append(key)
         self.views.append(view.name)
         self._mesh = None

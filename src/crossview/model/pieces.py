@@ -306,11 +306,6 @@ def _segment_distance(p, a, b):
     return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
-def _nearest_index(p: Piece, x, upto=None) -> int:
-    pts = p.pts if upto is None else p.pts[:upto]
-    return int(np.argmin(np.einsum("ij,ij->i", pts - x, pts - x)))
-
-
 def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
     """Weighted average of piece p's points with the new observation's stretch i0..i1."""
     seg = new.pts[max(i0 - 1, 0):min(i1 + 1, len(new))]

@@ -230,13 +230,6 @@ def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates
     return rows[:m], cols[:m], k0s[:m], counts[:m], kinds[:m], row_start
 
 
-@njit(cache=True)
-def _grow(a, cap):
-    out = np.empty(cap, a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
 @njit(cache=True, inline="always")
 def _end_reason(r, ang_h, ang_v, tan_max, slack, blocked, ni, nj):
     H, W = r.shape

@@ -183,11 +183,9 @@ def _handedness(d: np.ndarray) -> int:
 
 
 def _levels_lut(levels: np.ndarray):
-    """Bins no wider than the smallest gap between levels: each holds at most one level.
-
-    Levels closer than 1e-6 of their span are merged into one bin's reach by
-    the kernel's single extra comparison only when distinct; equal heights
-    (the same plane twice) are allowed and need no bin of their own.
+    """Bins no wider than the smallest gap between distinct levels: each holds at most one level,
+    so the kernel's look-up plus one comparison finds the first level at or above a value
+    (ParallelPlanes refuses equal heights).
     """
     lo, hi = float(levels[0]), float(levels[-1])
     span = hi - lo

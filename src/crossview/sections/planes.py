@@ -65,7 +65,8 @@ class ParallelPlanes(PlaneFamily):
         Direction of the guide line (normalised here).
     heights : (K,) float, model units
         Plane k is the set of points p with ``dot(normal, p - origin) = heights[k]``
-        (with the normal as given: a non-unit normal scales the distances).
+        (with the normal as given: a non-unit normal scales the distances);
+        distinct, in any order.
     origin : (3,) float, model units
 
     Notes
@@ -91,6 +92,9 @@ class ParallelPlanes(PlaneFamily):
             raise InputError(f"heights: expected numbers, got {self.heights!r}") from None
         if h.size == 0 or not np.all(np.isfinite(h)):
             raise InputError("heights: expected at least one finite height")
+        if len(np.unique(h)) != len(h):
+            dup = h[np.flatnonzero(np.diff(np.sort(h)) == 0)[0]]
+            raise InputError(f"heights: {dup!r} is given twice (each plane once)")
         o = _vec3(self.origin, "origin")
         unit = n / length
         dist = h / length
