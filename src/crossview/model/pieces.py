@@ -395,6 +395,13 @@ def absorb_redundant(pieces: list) -> list:
         if not others:
             a += 1
             continue
+        # cheap test first: a piece far (beyond any tolerance plus a segment) from the others is not redundant
+        pts = np.vstack([q.pts for q in others]).astype(float)
+        reach = max(float(np.max(3.0 * np.asarray(q.sig, float) + 2.0 * np.asarray(q.fp, float))) for q in others)
+        seg = max(float(np.max(np.linalg.norm(np.diff(np.asarray(q.pts, float), axis=0), axis=1))) for q in others)
+        if cKDTree(pts).query(np.asarray(p.pts, float))[0].max() > 3.0 * np.max(p.sig) + 2.0 * np.max(p.fp) + reach + seg:
+            a += 1
+            continue
         merged, grown = merge_curve([q.copy() for q in others], p)
         if grown == 0.0 and len(merged) == len(others):
             out = merged  # p added nothing: it was redundant (and is folded in)
