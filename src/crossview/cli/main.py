@@ -6,11 +6,11 @@ import argparse
 import sys
 
 from ..errors import CrossviewError
-from . import fuse, sections, simulate
+from . import db, fuse, sections, simulate
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (simulate, sections, fuse)
+COMMANDS = (simulate, sections, fuse, db)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -137,6 +137,53 @@ class CrossSectionModel:
         closed = max(gaps_before - len(self.gaps()), 0)
         return UpdateSummary(view.name, False, t1 - t0, t2 - t1, added, new_len, closed, self.completeness)
 
+    # -- state (for the database) ------------------------------------------------------
+    _REASON_CODES = ("", "missing", "jump", "border", "bound")
+
+    def state(self) -> dict:
+        """The fused geometry as plain arrays (one coordinate array plus offsets), for storage.
+
+        Keys: ``offsets`` (P + 1,) int64, ``plane`` (P,) int32, ``closed`` (P,) bool, ``ends`` (P, 2) int8,
+        ``pts`` (N, 2) float32, ``w`` (N,) float32, ``fp`` (N,) float16, ``sig`` (N,) float16,
+        ``seen`` the fused views' content hashes and ``names`` their names (str arrays), ``units`` (str).
+        """
+        pieces = [(k, p) for k, ps in enumerate(self._pieces) for p in ps]
+        lengths = [len(p) for _, p in pieces]
+        codes = {r: i for i, r in enumerate(self._REASON_CODES)}
+        cat = (lambda arrs, dt, shape: np.concatenate([np.asarray(a, dt).reshape(shape) for a in arrs])
+               if arrs else np.zeros((0,) + shape[1:], dt))
+        return {
+            "offsets": np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+            "plane": np.array([k for k, _ in pieces], np.int32),
+            "closed": np.array([p.closed for _, p in pieces], bool),
+            "ends": np.array([[codes.get(p.head, 1), codes.get(p.tail, 1)] for _, p in pieces], np.int8).reshape(-1, 2),
+            "pts": cat([p.pts for _, p in pieces], np.float32, (-1, 2)),
+            "w": cat([p.w for _, p in pieces], np.float32, (-1,)),
+            "fp": cat([p.fp for _, p in pieces], np.float16, (-1,)),
+            "sig": cat([p.sig for _, p in pieces], np.float16, (-1,)),
+            "seen": np.array(self._seen, dtype=str),
+            "names": np.array(self.views, dtype=str),
+            "units": np.array(self.units or ""),
+        }
+
+    @classmethod
+    def from_state(cls, planes, state) -> "CrossSectionModel":
+        """Rebuild a model from :meth:`state` (arrays as stored)."""
+        model = cls(planes, units=str(state["units"]) or None)
+        off = np.asarray(state["offsets"])
+        for i in range(len(off) - 1):
+            a, b = int(off[i]), int(off[i + 1])
+            k = int(state["plane"][i])
+            if not 0 <= k < len(model.planes):
+                raise InputError(f"model state: piece {i} names plane {k}, the family has {len(model.planes)}")
+            head, tail = (cls._REASON_CODES[int(c)] for c in state["ends"][i])
+            model._pieces[k].append(Piece(np.array(state["pts"][a:b]), np.array(state["w"][a:b]),
+                                          np.array(state["fp"][a:b]), np.array(state["sig"][a:b]),
+                                          bool(state["closed"][i]), head, tail))
+        model._seen = [str(x) for x in state["seen"]]
+        model.views = [str(x) for x in state["names"]]
+        return model
+
     # -- access ---------------------------------------------------------------
     def __len__(self) -> int:
         return len(self.planes)

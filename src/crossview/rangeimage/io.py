@@ -68,10 +68,8 @@ def _meta(view: RangeImage) -> dict:
     }
 
 
-def save_view(view: RangeImage, path) -> None:
-    """Save ``view`` losslessly to ``path`` (a crossview .npz range-image file)."""
-    if not isinstance(view, RangeImage):
-        raise InputError(f"save_view: expected a RangeImage, got {type(view).__name__}")
+def _arrays(view: RangeImage) -> dict:
+    """The arrays of a range-image file (see the module docstring)."""
     arrays = {"ranges": view.ranges, "meta": np.array(json.dumps(_meta(view)))}
     if view.object_ids is not None:
         arrays["object_ids"] = view.object_ids
@@ -79,6 +77,14 @@ def save_view(view: RangeImage, path) -> None:
         arrays["incidence"] = view.incidence
     if view.device.type == "grid":
         arrays["directions"] = view.device.directions()
+    return arrays
+
+
+def save_view(view: RangeImage, path) -> None:
+    """Save ``view`` losslessly to ``path`` (a crossview .npz range-image file)."""
+    if not isinstance(view, RangeImage):
+        raise InputError(f"save_view: expected a RangeImage, got {type(view).__name__}")
+    arrays = _arrays(view)
     _atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
 
 
@@ -94,8 +100,13 @@ def load_view(path) -> RangeImage:
     p = Path(path)
     if not p.is_file():
         raise FileFormatError(f"{p}: range-image file not found")
+    return _view_from_npz(p, p)
+
+
+def _view_from_npz(source, p) -> RangeImage:
+    """Read a range image from a path or file object; ``p`` names it in errors."""
     try:
-        with np.load(p, allow_pickle=False) as f:
+        with np.load(source, allow_pickle=False) as f:
             names = set(f.files)
             if "meta" not in names or "ranges" not in names:
                 raise FileFormatError(f"{p}: not a crossview range image (no 'meta' or 'ranges' array)")

@@ -1,0 +1,258 @@
+"""Model-database commands: new, add, info, gaps, history, export, show, model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+INFO_VERSION = 1
+
+
+def _parser(sub, name, help, description, example):
+    return sub.add_parser(name, help=help, description=description, epilog="example:\n  " + example,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def register(sub) -> None:
+    p = _parser(sub, "new", "create an empty model database", "Create a model database (SQLite) for a plane family.",
+                "crossview new seed.db --planes z:0.25:59.75:0.5")
+    p.add_argument("model", metavar="MODEL", help="new database file")
+    p.add_argument("--planes", metavar="SPEC", required=True, help="AXIS:START:STOP:STEP or a family TOML file")
+    p.add_argument("--reference", action="store_true",
+                   help="keep views by path and hash instead of storing their ranges in the database")
+    p.set_defaults(run=run_new)
+
+    p = _parser(sub, "add", "add views to a model, in order", "Fuse range-image files into a model, one transaction "
+                "per view; a view already in the model is skipped.", "crossview add seed.db out/view1.npz out/view2.npz")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("views", nargs="+", metavar="VIEW", help="crossview range-image files (.npz)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or per-view lines")
+    p.set_defaults(run=run_add)
+
+    p = _parser(sub, "info", "summary of a model", "Print a model's views, planes, curves, gaps, completeness, "
+                "volume and size.", "crossview info seed.db --json")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--json", action="store_true", help="one JSON object (docs/database.md)")
+    p.set_defaults(run=run_info)
+
+    p = _parser(sub, "gaps", "list a model's gaps", "List every gap: plane, end points, length, end reasons.",
+                "crossview gaps seed.db --json")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=run_gaps)
+
+    p = _parser(sub, "history", "list (or restore) the model after each view",
+                "List the model after each view; with --restore N -o FILE, write a new database holding the "
+                "first N views and the model after them.", "crossview history seed.db --restore 2 -o seed-2.db")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--restore", type=int, metavar="N")
+    p.add_argument("-o", "--output", metavar="FILE")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=run_history)
+
+    p = _parser(sub, "export", "export contours, mesh and points", "Write the contours (JSON), the mesh "
+                "(STL, PLY or OBJ; complete models) and the contour points (PLY).",
+                "crossview export seed.db --contours seed.json --mesh seed.stl --points seed.ply")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--contours", metavar="FILE.json")
+    p.add_argument("--mesh", metavar="FILE")
+    p.add_argument("--points", metavar="FILE.ply")
+    p.set_defaults(run=run_export)
+
+    p = _parser(sub, "show", "picture of a model", "Draw the model's curves in 3-D, gaps in red.",
+                "crossview show seed.db -o seed.png")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("-o", "--output", metavar="FILE.png", required=True)
+    p.set_defaults(run=run_show)
+
+    p = _parser(sub, "model", "new + add in one go", "Create a model database and add views to it; a scene file "
+                "is simulated first.", "crossview model examples/seed.toml --planes z:0.25:59.75:0.5 -o seed.db")
+    p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEWS")
+    p.add_argument("--planes", metavar="SPEC", required=True)
+    p.add_argument("-o", "--output", metavar="MODEL", required=True)
+    p.add_argument("-q", "--quiet", action="store_true")
+    p.set_defaults(run=run_model)
+
+
+def _open(path, readonly=False):
+    from ..database import ModelDatabase
+
+    return ModelDatabase.open(path, readonly=readonly)
+
+
+def run_new(args) -> int:
+    from ..database import ModelDatabase
+    from ..sections import parse_planes
+
+    db = ModelDatabase.create(args.model, parse_planes(args.planes), store_ranges=not args.reference)
+    print(f"{args.model}: new model on {len(db.planes)} planes")
+    db.close()
+    return 0
+
+
+def _add_all(db, items, quiet):
+    """items: (view, source path or None) pairs."""
+    from tqdm import tqdm
+
+    bar = tqdm(items, desc="add", unit="view", disable=quiet, file=sys.stderr)
+    for view, source in bar:
+        t = time.perf_counter()
+        s = db.add(view, source=source)
+        dt = time.perf_counter() - t
+        model = db.model() if not quiet else None
+        if not quiet:
+            msg = (f"{view.name}: skipped (already in the model)" if s.skipped else
+                   f"{view.name}: {dt * 1e3:.0f} ms, {s.points_added} curve points, {s.gaps_closed} gaps closed, "
+                   f"completeness {100 * model.completeness:.1f}%")
+            bar.write(msg, file=sys.stderr)
+
+
+def run_add(args) -> int:
+    from ..rangeimage import load_view
+
+    items = [(load_view(p), Path(p)) for p in args.views]  # every file is checked before anything is added
+    with _open(args.model) as db:
+        _add_all(db, items, args.quiet)
+    return 0
+
+
+def info_dict(db) -> dict:
+    model = db.model()
+    curves = sum(len(model[k]) for k in range(len(model)))
+    closed = sum(c.closed for k in range(len(model)) for c in model[k])
+    lo, hi = model.volume_bounds if len(model) and _parallel(db) else (None, None)
+    area = db.surface_area()
+    if area is None and _parallel(db) and db.view_count:
+        area = model.surface_area
+    return {"format": "crossview-info", "version": INFO_VERSION, "model": str(db.path),
+            "views": db.view_count, "planes": len(model), "curves": curves, "closed_curves": closed,
+            "closed_planes": model.closed_planes, "gaps": len(model.gaps()), "completeness": model.completeness,
+            "complete": model.complete, "volume": model.volume, "volume_bounds": [lo, hi],
+            "surface_area": area, "units": model.units or db.units or "", "bytes": model.nbytes,
+            "points": model.num_points}
+
+
+def _parallel(db):
+    from ..sections import ParallelPlanes
+
+    return isinstance(db.planes, ParallelPlanes)
+
+
+def run_info(args) -> int:
+    with _open(args.model, readonly=True) as db:
+        info = info_dict(db)
+    if args.json:
+        print(json.dumps(info))
+    else:
+        vol = "incomplete" if info["volume"] is None else f"{info['volume']:.3f} {info['units']}^3"
+        print(f"{args.model}: {info['views']} views, {info['planes']} planes, {info['curves']} curves "
+              f"({info['closed_curves']} closed), {info['gaps']} gaps, completeness {100 * info['completeness']:.2f}%, "
+              f"volume {vol}, {info['bytes']} bytes")
+    return 0
+
+
+def run_gaps(args) -> int:
+    with _open(args.model, readonly=True) as db:
+        gaps = db.model().gaps()
+        units = db.units or ""
+    if args.json:
+        print(json.dumps({"format": "crossview-gaps", "version": 1, "units": units,
+                          "gaps": [g.to_dict() for g in gaps]}))
+    else:
+        for g in gaps:
+            print(f"plane {g.plane}: {g.length:.3f} {units} from {g.start.round(3).tolist()} to "
+                  f"{g.end.round(3).tolist()} ({g.reasons[0]} .. {g.reasons[1]})")
+        print(f"{len(gaps)} gaps")
+    return 0
+
+
+def run_history(args) -> int:
+    from ..errors import InputError
+
+    with _open(args.model, readonly=args.restore is None) as db:
+        if args.restore is not None:
+            if not args.output:
+                raise InputError("history --restore: give -o FILE for the restored model")
+            db.truncated_copy(args.restore, args.output).close()
+            print(f"{args.output}: the model after view {args.restore} of {args.model}")
+            return 0
+        rows = db.history()
+    if args.json:
+        print(json.dumps({"format": "crossview-history", "version": 1, "views": rows}))
+    else:
+        for r in rows:
+            vol = "-" if r["volume"] is None else f"{r['volume']:.1f}"
+            print(f"{r['seq']:4d} {r['view']:20s} completeness {100 * r['completeness']:6.2f}%  "
+                  f"closed {r['closed_planes']:5d}  gaps {r['gaps']:5d}  volume {vol}  {r['added_at']}")
+    return 0
+
+
+def contours_dict(db) -> dict:
+    model = db.model()
+    planes = []
+    for k in range(len(model)):
+        plane = model.planes[k]
+        curves = [{"closed": c.closed, "points": c.points.tolist()} for c in model[k]]
+        planes.append({"index": k, "origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
+                       "curves": curves, "area": model.area(k), "complete": model.plane_closed(k)})
+    return {"format": "crossview-contours", "version": 1, "units": model.units or db.units or "",
+            "planes": planes, "complete": model.complete, "completeness": model.completeness,
+            "volume": model.volume}
+
+
+def run_export(args) -> int:
+    from ..errors import InputError
+    from ..rangeimage.io import _atomic_write
+
+    if not (args.contours or args.mesh or args.points):
+        raise InputError("export: give at least one of --contours, --mesh, --points")
+    with _open(args.model, readonly=True) as db:
+        model = db.model()
+        if args.contours:
+            text = json.dumps(contours_dict(db))
+            _atomic_write(Path(args.contours), lambda fh: fh.write(text.encode()))
+        if args.mesh:
+            ext = Path(args.mesh).suffix.lower()
+            if ext not in (".stl", ".ply", ".obj"):
+                raise InputError(f"--mesh {args.mesh}: file type {ext!r} is not one of .stl, .ply, .obj")
+            data = model.to_mesh().export(file_type=ext[1:])
+            _atomic_write(Path(args.mesh), lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))
+        if args.points:
+            import numpy as np
+            import trimesh
+
+            pts = [c.points for k in range(len(model)) for c in model[k]]
+            cloud = trimesh.PointCloud(np.vstack(pts) if pts else np.zeros((0, 3)))
+            data = cloud.export(file_type="ply")
+            _atomic_write(Path(args.points), lambda fh: fh.write(data))
+    return 0
+
+
+def run_show(args) -> int:
+    from ..display import model_picture, save_png
+
+    with _open(args.model, readonly=True) as db:
+        save_png(model_picture(db.model()), args.output)
+    return 0
+
+
+def run_model(args) -> int:
+    from ..database import ModelDatabase
+    from ..sections import parse_planes
+    from .fuse import load_inputs
+
+    planes = parse_planes(args.planes)
+    items = []
+    for path in args.inputs:
+        views, _ = load_inputs([path])
+        items.extend((v, None if str(path).endswith(".toml") else Path(path)) for v in views)
+    db = ModelDatabase.create(args.output, planes)
+    with db:
+        _add_all(db, items, args.quiet)
+        info = info_dict(db)
+    print(f"{args.output}: {info['views']} views, {info['closed_planes']}/{info['planes']} planes closed, "
+          f"completeness {100 * info['completeness']:.2f}%")
+    return 0

@@ -1,0 +1,316 @@
+"""The geometric database: one SQLite file per model (plane family, views, sections, model history).
+
+Adding a view is one transaction: the view's row (metadata, pose, content hash, and its
+ranges or a path plus hash), its curve sections, and the fused model after it are written
+together or not at all. SQLite's write-ahead log lets readers query while a writer adds;
+a process killed at any moment leaves the file as it was before the add.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import sqlite3
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError, InputError
+from ..model import CrossSectionModel
+from ..rangeimage import RangeImage
+from ..sections import extract_sections
+from ..sections.spec import family_from_dict
+
+__all__ = ["ModelDatabase", "SCHEMA_VERSION", "FORMAT"]
+
+FORMAT = "crossview-model"
+SCHEMA_VERSION = 1
+
+_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE views (
+    seq INTEGER PRIMARY KEY,            -- order of addition, 1, 2, ...
+    name TEXT NOT NULL,
+    hash TEXT NOT NULL UNIQUE,          -- content hash of ranges, pose and device
+    units TEXT NOT NULL,
+    device TEXT NOT NULL,               -- JSON, as in the range-image file's meta
+    pose TEXT NOT NULL,                 -- JSON {"rotation", "translation"}
+    noise TEXT,                         -- JSON or NULL
+    max_range REAL,
+    ranges BLOB,                        -- the range-image file's bytes (.npz), or NULL when referenced
+    source_path TEXT,                   -- where the view came from
+    source_hash TEXT,                   -- SHA-256 of that file's bytes
+    added_at TEXT NOT NULL
+);
+CREATE TABLE sections (
+    seq INTEGER NOT NULL REFERENCES views(seq),
+    data BLOB NOT NULL                  -- .npz: offsets, plane, closed, ends, points (model frame)
+);
+CREATE TABLE snapshots (
+    seq INTEGER PRIMARY KEY REFERENCES views(seq),
+    data BLOB NOT NULL,                 -- .npz: CrossSectionModel.state() after this view
+    completeness REAL NOT NULL,
+    closed_planes INTEGER NOT NULL,
+    gaps INTEGER NOT NULL,
+    volume REAL,
+    surface_area REAL
+);
+"""
+
+# Migrations from version v to v + 1 (none yet: version 1 is the first).
+_MIGRATIONS: dict[int, str] = {}
+
+
+def _npz(arrays: dict) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def _unnpz(blob: bytes) -> dict:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
+class ModelDatabase:
+    """A crossview model database file.
+
+    Use :meth:`create` for a new file and :meth:`open` for an existing one.
+    """
+
+    def __init__(self, path, conn: sqlite3.Connection):
+        self.path = Path(path)
+        self._conn = conn
+        meta = dict(conn.execute("SELECT key, value FROM meta"))
+        self.meta = meta
+        try:
+            self.planes = family_from_dict(json.loads(meta["planes"]))
+        except (KeyError, ValueError, InputError) as exc:
+            raise FileFormatError(f"{self.path}: its plane family cannot be read ({exc})") from None
+        self.units = meta.get("units") or None
+
+    # -- opening ---------------------------------------------------------------
+    @classmethod
+    def create(cls, path, planes, units: str | None = None, store_ranges: bool = True) -> "ModelDatabase":
+        """A new, empty model file; refuses to overwrite an existing file."""
+        p = Path(path)
+        if p.exists():
+            raise FileFormatError(f"{p}: already exists (remove it, or add views to it)")
+        if not p.parent.exists():
+            raise FileFormatError(f"{p}: folder {p.parent} does not exist")
+        family = planes.to_dict()
+        tmp = p.with_name(f".{p.name}.creating")
+        tmp.unlink(missing_ok=True)
+        conn = sqlite3.connect(tmp)
+        try:
+            with conn:
+                conn.executescript(_SCHEMA)
+                conn.executemany("INSERT INTO meta VALUES (?, ?)", [
+                    ("format", FORMAT), ("schema_version", str(SCHEMA_VERSION)),
+                    ("planes", json.dumps(family)), ("units", units or ""),
+                    ("store_ranges", "1" if store_ranges else "0"),
+                    ("created_at", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
+                ])
+            conn.execute("PRAGMA journal_mode=WAL")
+        finally:
+            conn.close()
+        tmp.replace(p)  # the file appears whole or not at all
+        return cls.open(p)
+
+    @classmethod
+    def open(cls, path, readonly: bool = False) -> "ModelDatabase":
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"{p}: model database not found")
+        with open(p, "rb") as fh:
+            head = fh.read(16)
+        if head != b"SQLite format 3\x00":
+            raise FileFormatError(f"{p}: not a crossview model database (not an SQLite file)")
+        uri = f"file:{p.resolve()}?mode={'ro' if readonly else 'rw'}"
+        try:
+            conn = sqlite3.connect(uri, uri=True, timeout=30.0)
+            rows = dict(conn.execute("SELECT key, value FROM meta"))
+        except sqlite3.DatabaseError as exc:
+            raise FileFormatError(f"{p}: not a crossview model database ({exc})") from None
+        if rows.get("format") != FORMAT:
+            conn.close()
+            raise FileFormatError(f"{p}: not a crossview model database (meta.format is {rows.get('format')!r})")
+        version = int(rows.get("schema_version", "0"))
+        if version > SCHEMA_VERSION:
+            conn.close()
+            raise FileFormatError(f"{p}: schema version {version} is newer than this crossview reads "
+                                  f"({SCHEMA_VERSION}); upgrade crossview")
+        if version < SCHEMA_VERSION and not readonly:
+            with conn:
+                for v in range(version, SCHEMA_VERSION):
+                    conn.executescript(_MIGRATIONS[v])
+                conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
+        return cls(p, conn)
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- reading ---------------------------------------------------------------
+    @property
+    def view_count(self) -> int:
+        return int(self._conn.execute("SELECT COUNT(*) FROM views").fetchone()[0])
+
+    def model(self, seq: int | None = None) -> CrossSectionModel:
+        """The fused model after view ``seq`` (default: the latest); empty before any view."""
+        if seq is None:
+            row = self._conn.execute("SELECT data FROM snapshots ORDER BY seq DESC LIMIT 1").fetchone()
+        else:
+            row = self._conn.execute("SELECT data FROM snapshots WHERE seq = ?", (int(seq),)).fetchone()
+            if row is None:
+                raise InputError(f"history: no view number {seq} in {self.path} (it has {self.view_count})")
+        if row is None:
+            return CrossSectionModel(self.planes, units=self.units)
+        return CrossSectionModel.from_state(self.planes, _unnpz(row[0]))
+
+    def history(self) -> list[dict]:
+        rows = self._conn.execute(
+            "SELECT v.seq, v.name, v.hash, v.added_at, s.completeness, s.closed_planes, s.gaps, s.volume "
+            "FROM views v JOIN snapshots s ON s.seq = v.seq ORDER BY v.seq").fetchall()
+        keys = ("seq", "view", "hash", "added_at", "completeness", "closed_planes", "gaps", "volume")
+        return [dict(zip(keys, r)) for r in rows]
+
+    def has_view(self, view_hash: str) -> bool:
+        return self._conn.execute("SELECT 1 FROM views WHERE hash = ?", (view_hash,)).fetchone() is not None
+
+    def sections_of(self, seq: int) -> dict:
+        row = self._conn.execute("SELECT data FROM sections WHERE seq = ?", (int(seq),)).fetchone()
+        if row is None:
+            raise InputError(f"sections: no view number {seq} in {self.path}")
+        return _unnpz(row[0])
+
+    def stored_view(self, seq: int) -> RangeImage:
+        """The range image of view ``seq``, from its stored bytes or its referenced file (hash checked)."""
+        from ..rangeimage import load_view
+
+        row = self._conn.execute("SELECT ranges, source_path, source_hash FROM views WHERE seq = ?",
+                                 (int(seq),)).fetchone()
+        if row is None:
+            raise InputError(f"view: no view number {seq} in {self.path}")
+        blob, src, src_hash = row
+        if blob is None:
+            data = Path(src).read_bytes() if src and Path(src).is_file() else None
+            if data is None or hashlib.sha256(data).hexdigest() != src_hash:
+                raise FileFormatError(f"{src}: the referenced view file is missing or changed since it was added")
+            blob = data
+        tmp = io.BytesIO(blob)
+        from ..rangeimage.io import _view_from_npz
+
+        return _view_from_npz(tmp, f"{self.path} view {seq}")
+
+    # -- writing ---------------------------------------------------------------
+    def add(self, view: RangeImage, source: Path | None = None, store_ranges: bool | None = None,
+            fail_after: str | None = None):
+        """Fuse one view and record it, in one transaction. Returns the model's UpdateSummary.
+
+        A view already in the file (same content hash) is recognised and skipped.
+        ``fail_after`` is for tests: raise after that stage, inside the transaction.
+        """
+        if not isinstance(view, RangeImage):
+            raise InputError(f"view: expected a RangeImage, got {type(view).__name__}")
+        if self.units and view.units != self.units:
+            raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
+        model = self.model()
+        key = model.view_hash(view)
+        if self.has_view(key):
+            from ..model import UpdateSummary
+
+            return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, model.completeness)
+        store = (self.meta.get("store_ranges", "1") == "1") if store_ranges is None else store_ranges
+        if not store and source is None:
+            raise InputError("add: a view kept by reference needs its source file")
+        sections = extract_sections(view, self.planes)
+        summary = model.update(view, sections)
+        blob = _view_bytes(view) if store else None
+        src_hash = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source is not None else None
+        sec_blob = _npz(_sections_arrays(sections))
+        state_blob = _npz(model.state())
+        area = float(model.to_mesh().area) if model.complete else None
+        conn = self._conn
+        try:
+            conn.execute("BEGIN IMMEDIATE")
+            seq = int(conn.execute("SELECT COALESCE(MAX(seq), 0) + 1 FROM views").fetchone()[0])
+            conn.execute(
+                "INSERT INTO views (seq, name, hash, units, device, pose, noise, max_range, ranges, source_path, "
+                "source_hash, added_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (seq, view.name, key, view.units, json.dumps(view.device.to_dict()), json.dumps(view.pose.to_dict()),
+                 None if view.noise is None else json.dumps(view.noise.to_dict()),
+                 None if not np.isfinite(view.max_range) else view.max_range, blob,
+                 None if source is None else str(Path(source).resolve()), src_hash,
+                 time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
+            if fail_after == "view":
+                raise RuntimeError("test: failure after the view row")
+            conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
+            conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?, ?)",
+                         (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
+                          model.volume, area))
+            if not self.units:
+                conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
+            if fail_after == "snapshot":
+                raise RuntimeError("test: failure after the snapshot row")
+            conn.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            conn.execute("ROLLBACK")
+            raise FileFormatError(f"{self.path}: cannot add view {view.name!r} ({exc}); the file is unchanged") from None
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+        if not self.units:
+            self.units = view.units
+            self.meta["units"] = view.units
+        return summary
+
+    def surface_area(self) -> float | None:
+        row = self._conn.execute("SELECT surface_area FROM snapshots ORDER BY seq DESC LIMIT 1").fetchone()
+        return None if row is None else row[0]
+
+    def truncated_copy(self, seq: int, path) -> "ModelDatabase":
+        """A new file holding views 1..seq and the model after them (history restore)."""
+        if not 0 <= seq <= self.view_count:
+            raise InputError(f"history: view number must lie in 0..{self.view_count}, got {seq}")
+        p = Path(path)
+        if p.exists():
+            raise FileFormatError(f"{p}: already exists")
+        tmp = p.with_name(f".{p.name}.restoring")
+        tmp.unlink(missing_ok=True)
+        dst = sqlite3.connect(tmp)
+        with dst:
+            self._conn.backup(dst)
+        with dst:
+            for table in ("sections", "snapshots", "views"):
+                dst.execute(f"DELETE FROM {table} WHERE seq > ?", (int(seq),))
+        dst.execute("VACUUM")
+        dst.close()
+        tmp.replace(p)
+        return ModelDatabase.open(p)
+
+
+def _view_bytes(view: RangeImage) -> bytes:
+    from ..rangeimage.io import _arrays
+
+    return _npz(_arrays(view))
+
+
+def _sections_arrays(sections) -> dict:
+    curves = sections.curves
+    lengths = [len(c) for c in curves]
+    codes = {"": 0, "missing": 1, "jump": 2, "border": 3, "bound": 4}
+    return {
+        "offsets": np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+        "plane": np.array([c.plane for c in curves], np.int32),
+        "closed": np.array([c.closed for c in curves], bool),
+        "ends": np.array([[codes[e] for e in (c.end_reasons or ("", ""))] for c in curves], np.int8).reshape(-1, 2),
+        "points": np.concatenate([c.points for c in curves]).astype(np.float64) if curves else np.zeros((0, 3)),
+    }
