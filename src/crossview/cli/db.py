@@ -113,8 +113,14 @@ def _add_all(db, items, quiet):
 def run_add(args) -> int:
     from ..rangeimage import load_view
 
+    from ..errors import InputError
+
     items = [(load_view(p), Path(p)) for p in args.views]  # every file is checked before anything is added
     with _open(args.model) as db:
+        units = db.units or items[0][0].units
+        for view, path in items:
+            if view.units != units:
+                raise InputError(f"{path}: units {view.units!r} differ from the model's {units!r}")
         _add_all(db, items, args.quiet)
     return 0
 

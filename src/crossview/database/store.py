@@ -262,10 +262,10 @@ class ModelDatabase:
                 raise RuntimeError("test: failure after the snapshot row")
             conn.execute("COMMIT")
         except sqlite3.OperationalError as exc:
-            conn.execute("ROLLBACK")
+            _rollback(conn)
             raise FileFormatError(f"{self.path}: cannot add view {view.name!r} ({exc}); the file is unchanged") from None
         except BaseException:
-            conn.execute("ROLLBACK")
+            _rollback(conn)
             raise
         if not self.units:
             self.units = view.units
@@ -295,6 +295,15 @@ class ModelDatabase:
         dst.close()
         tmp.replace(p)
         return ModelDatabase.open(p)
+
+
+def _rollback(conn) -> None:
+    # SQLite may already have rolled back itself (a full disk does that).
+    if conn.in_transaction:
+        try:
+            conn.execute("ROLLBACK")
+        except sqlite3.OperationalError:
+            pass
 
 
 def _view_bytes(view: RangeImage) -> bytes:

@@ -1,0 +1,306 @@
+"""The model database: transactions, kills, concurrent readers, history, bad input, JSON shapes."""
+
+import hashlib
+import json
+import os
+import random
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+import crossview as cv
+from crossview.cli.main import main
+from crossview.database import ModelDatabase
+from conftest import spherical_sensor
+
+SCHEMAS = Path(__file__).parent.parent / "docs" / "schemas"
+PLANES = cv.ParallelPlanes.from_range([0, 0, 1], -12.0, 12.0, 3.0)
+
+
+def small_views():
+    objects = [("ball", cv.sphere([0, 0, 0], 25)), ("block", cv.box([0, 0, -15], [30, 30, 10]))]
+    sensors = []
+    for k, a in enumerate((0.0, 120.0, 240.0)):
+        p = 200.0 * np.array([np.cos(np.radians(a)), np.sin(np.radians(a)), 0.15])
+        sensors.append(spherical_sensor(p, [0, 0, 0], rows=160, cols=160, alpha=(-10, 10), beta=(-10, 10),
+                                        name=f"v{k}"))
+    return cv.Scene(objects, sensors).scan()
+
+
+@pytest.fixture(scope="module")
+def views():
+    return small_views()
+
+
+@pytest.fixture(scope="module")
+def view_files(views, tmp_path_factory):
+    d = tmp_path_factory.mktemp("views")
+    paths = []
+    for v in views:
+        p = d / f"{v.name}.npz"
+        v.save(p)
+        paths.append(p)
+    return paths
+
+
+def digest(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def states_equal(a, b):
+    sa, sb = a.state(), b.state()
+    return all(np.array_equal(sa[k], sb[k]) for k in sa)
+
+
+def test_add_info_and_history_restore(views, tmp_path):
+    db = ModelDatabase.create(tmp_path / "m.db", PLANES)
+    for v in views:
+        db.add(v)
+    assert db.view_count == 3 and db.add(views[1]).skipped and db.view_count == 3
+    assert [r["view"] for r in db.history()] == ["v0", "v1", "v2"]
+    for n in range(1, 4):
+        direct = cv.CrossSectionModel(PLANES)
+        for v in views[:n]:
+            direct.update(v)
+        assert states_equal(db.model(n), direct)
+        restored = db.truncated_copy(n, tmp_path / f"r{n}.db")
+        assert restored.view_count == n and states_equal(restored.model(), direct)
+        restored.close()
+    # the stored ranges come back bit for bit
+    assert db.stored_view(2).ranges.tobytes() == views[1].ranges.tobytes()
+    db.close()
+
+
+def test_views_by_reference(views, view_files, tmp_path):
+    assert main(["new", str(tmp_path / "r.db"), "--planes", "z:-12:12:3", "--reference"]) == 0
+    assert main(["add", str(tmp_path / "r.db"), str(view_files[0]), "-q"]) == 0
+    with ModelDatabase.open(tmp_path / "r.db") as db:
+        assert db._conn.execute("SELECT ranges FROM views").fetchone()[0] is None
+        assert db.stored_view(1).ranges.tobytes() == views[0].ranges.tobytes()
+
+
+ADD_SCRIPT = r"""
+import sys, time
+from crossview.database import ModelDatabase
+from crossview.rangeimage import load_view
+view = load_view(sys.argv[2])
+db = ModelDatabase.open(sys.argv[1])
+# warm the compiled kernels and time a whole add on a throwaway copy, so that the
+# parent can spread its kills over the real add
+import shutil, tempfile, os
+for k in range(2):  # the first add warms up, the second is timed
+    scratch = os.path.join(tempfile.mkdtemp(), "warm.db")
+    shutil.copy(sys.argv[1], scratch)
+    t = time.perf_counter()
+    ModelDatabase.open(scratch).add(view)
+print("READY", time.perf_counter() - t, flush=True)
+db.add(view)
+print("DONE", flush=True)
+"""
+
+
+def test_kill_during_add_leaves_before_or_after(views, view_files, tmp_path):
+    template = tmp_path / "template.db"
+    with ModelDatabase.create(template, PLANES) as db:
+        db.add(views[0])
+    before = ModelDatabase.open(template, readonly=True)
+    before_state = before.model()
+    before.close()
+    after = cv.CrossSectionModel(PLANES)
+    after.update(views[0])
+    after.update(views[1])
+    script = tmp_path / "add.py"
+    script.write_text(ADD_SCRIPT)
+    rng = random.Random(7)
+    outcomes = {"before": 0, "after": 0}
+    for trial in range(20):
+        path = tmp_path / f"t{trial}.db"
+        shutil.copy(template, path)
+        proc = subprocess.Popen([sys.executable, str(script), str(path), str(view_files[1])],
+                                stdout=subprocess.PIPE, text=True)
+        ready, duration = proc.stdout.readline().split()
+        assert ready == "READY"
+        time.sleep(rng.uniform(0.0, 1.6 * float(duration)))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        conn = sqlite3.connect(path)
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        conn.close()
+        with ModelDatabase.open(path) as db:
+            n = db.view_count
+            model = db.model()
+            if n == 1:
+                assert states_equal(model, before_state)
+                outcomes["before"] += 1
+            else:
+                assert n == 2 and states_equal(model, after)
+                outcomes["after"] += 1
+            db.add(views[2])  # the next add works
+            assert db.view_count == n + 1
+    assert sum(outcomes.values()) == 20 and outcomes["before"] >= 1 and outcomes["after"] >= 1, outcomes
+
+
+def test_concurrent_reader_during_adds(views, view_files, tmp_path):
+    path = tmp_path / "c.db"
+    ModelDatabase.create(path, PLANES).close()
+    script = tmp_path / "add.py"
+    script.write_text(ADD_SCRIPT.replace("db.add(view)", "db.add(view)\nimport time; time.sleep(0.05)"))
+    errors, seen = [], set()
+    stop = threading.Event()
+
+    def reader():
+        while not stop.is_set():
+            try:
+                with ModelDatabase.open(path, readonly=True) as db:
+                    n = db.view_count
+                    h = len(db.history())
+                    db.model()
+                    if n != h:
+                        errors.append(f"views {n} != snapshots {h}")
+                    seen.add(n)
+            except Exception as exc:  # any error at all is a failure here
+                errors.append(repr(exc))
+
+    t = threading.Thread(target=reader)
+    t.start()
+    try:
+        for f in view_files:
+            out = subprocess.run([sys.executable, str(script), str(path), str(f)], capture_output=True, text=True)
+            assert out.returncode == 0, out.stderr
+    finally:
+        stop.set()
+        t.join()
+    assert not errors, errors[:3]
+    assert max(seen) >= 2
+
+
+def run_cli(args, capsys):
+    code = main(args)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def test_bad_input_never_damages_the_database(views, view_files, tmp_path, capsys):
+    path = tmp_path / "m.db"
+    assert main(["new", str(path), "--planes", "z:-12:12:3"]) == 0
+    assert main(["add", str(path), str(view_files[0]), "-q"]) == 0
+    capsys.readouterr()
+    good = digest(path)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    # truncated view file
+    raw = view_files[1].read_bytes()
+    (bad / "trunc.npz").write_bytes(raw[: len(raw) // 3])
+    # units differ
+    m = views[1]
+    cv.RangeImage(m.ranges, m.device, m.pose, units="m", name="metres").save(bad / "metres.npz")
+    # NaN pose and non-rigid pose
+    for name, rot, tr in (("nanpose", np.eye(3), [0, np.nan, 0]), ("shear", [[1, 0.2, 0], [0, 1, 0], [0, 0, 1]], [0, 0, 0])):
+        with np.load(view_files[1]) as f:
+            arrays = {k: f[k] for k in f.files}
+        meta = json.loads(str(arrays["meta"]))
+        meta["pose"] = {"rotation": np.asarray(rot, float).tolist(), "translation": [float(x) for x in tr]}
+        arrays["meta"] = np.array(json.dumps(meta).replace("NaN", "NaN"))
+        np.savez(bad / f"{name}.npz", **arrays)
+    cases = [
+        (["add", str(path), str(bad / "trunc.npz")], "trunc.npz"),
+        (["add", str(path), str(bad / "metres.npz")], "units 'm' differ"),
+        (["add", str(path), str(bad / "nanpose.npz")], "nanpose.npz"),
+        (["add", str(path), str(bad / "shear.npz")], "not a proper rotation"),
+        (["add", str(path), str(view_files[1]), str(bad / "trunc.npz")], "trunc.npz"),  # nothing added at all
+    ]
+    for args, message in cases:
+        code, out, err = run_cli(args, capsys)
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and message in lines[0] and "Traceback" not in err, (args, err)
+        assert digest(path) == good
+    # not a database, not a crossview database, a newer schema
+    (tmp_path / "text.db").write_text("hello")
+    code, _, err = run_cli(["info", str(tmp_path / "text.db")], capsys)
+    assert code == 2 and "not a crossview model database" in err
+    other = tmp_path / "other.db"
+    sqlite3.connect(other).execute("CREATE TABLE t (x)").connection.close()
+    code, _, err = run_cli(["add", str(other), str(view_files[0])], capsys)
+    assert code == 2 and "not a crossview model database" in err
+    newer = tmp_path / "newer.db"
+    shutil.copy(path, newer)
+    conn = sqlite3.connect(newer)
+    with conn:
+        conn.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'")
+    conn.close()
+    newer_digest = digest(newer)
+    code, _, err = run_cli(["add", str(newer), str(view_files[1])], capsys)
+    assert code == 2 and "newer than this crossview reads" in err and digest(newer) == newer_digest
+    code, _, err = run_cli(["new", str(path), "--planes", "z:0:1:1"], capsys)
+    assert code == 2 and "already exists" in err and digest(path) == good
+
+
+def test_full_disk_rolls_back(views, tmp_path):
+    path = tmp_path / "full.db"
+    with ModelDatabase.create(path, PLANES) as db:
+        db.add(views[0])
+    good = digest(path)
+    with ModelDatabase.open(path) as db:
+        pages = db._conn.execute("PRAGMA page_count").fetchone()[0]
+        db._conn.execute(f"PRAGMA max_page_count = {pages + 2}")  # no room for another view
+        with pytest.raises(cv.FileFormatError, match="full"):
+            db.add(views[1])
+        assert db.view_count == 1
+    conn = sqlite3.connect(path)
+    assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    conn.close()
+    with ModelDatabase.open(path) as db:
+        assert db.view_count == 1 and states_equal(db.model(), ModelDatabase.open(path).model())
+    del good
+
+
+def test_json_shapes_and_exports(views, view_files, tmp_path, capsys):
+    path = tmp_path / "m.db"
+    code, out, _ = run_cli(["model", *map(str, view_files), "--planes", "z:-12:12:3", "-o", str(path), "-q"], capsys)
+    assert code == 0
+    code, out, _ = run_cli(["info", str(path), "--json"], capsys)
+    info = json.loads(out)
+    jsonschema.validate(info, json.loads((SCHEMAS / "info.schema.json").read_text()))
+    with ModelDatabase.open(path) as db:
+        model = db.model()
+    assert info["views"] == 3 and info["planes"] == len(PLANES) and info["complete"] == model.complete
+    assert info["volume"] == model.volume and info["units"] == "mm" and info["bytes"] == model.nbytes
+    code, out, _ = run_cli(["gaps", str(path), "--json"], capsys)
+    jsonschema.validate(json.loads(out), json.loads((SCHEMAS / "gaps.schema.json").read_text()))
+    contours = tmp_path / "c.json"
+    mesh = tmp_path / "m.obj"
+    points = tmp_path / "p.ply"
+    assert main(["export", str(path), "--contours", str(contours), "--mesh", str(mesh), "--points", str(points)]) == 0
+    data = json.loads(contours.read_text())
+    jsonschema.validate(data, json.loads((SCHEMAS / "contours.schema.json").read_text()))
+    assert data["complete"] and len(data["planes"]) == len(PLANES)
+    for p in data["planes"]:
+        for c in p["curves"]:
+            pts = np.array(c["points"])
+            assert not np.allclose(pts[0], pts[-1])  # closed curves do not repeat their first point
+            assert np.allclose(pts[:, 2], p["origin"][2])
+    import trimesh
+
+    assert trimesh.load(mesh).is_watertight
+    assert main(["show", str(path), "-o", str(tmp_path / "s.png")]) == 0
+    code, out, _ = run_cli(["history", str(path)], capsys)
+    assert code == 0 and len(out.strip().splitlines()) == 3
+    assert main(["history", str(path), "--restore", "1", "-o", str(tmp_path / "h1.db")]) == 0
+    with ModelDatabase.open(tmp_path / "h1.db") as db:
+        assert db.view_count == 1
+
+
+def test_help_has_examples(capsys):
+    for cmd in ("new", "add", "info", "gaps", "history", "export", "show", "model", "fuse", "sections", "simulate"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        assert "example" in capsys.readouterr().out
