@@ -304,3 +304,17 @@ def test_help_has_examples(capsys):
         with pytest.raises(SystemExit):
             main([cmd, "--help"])
         assert "example" in capsys.readouterr().out
+
+
+def test_older_schema_is_migrated(views, tmp_path, monkeypatch):
+    import crossview.database.store as store
+
+    path = tmp_path / "old.db"
+    with ModelDatabase.create(path, PLANES) as db:
+        db.add(views[0])
+    monkeypatch.setattr(store, "SCHEMA_VERSION", 2)
+    monkeypatch.setitem(store._MIGRATIONS, 1, "ALTER TABLE views ADD COLUMN operator TEXT;")
+    with store.ModelDatabase.open(path) as db:
+        assert db._conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "2"
+        cols = [r[1] for r in db._conn.execute("PRAGMA table_info(views)")]
+        assert "operator" in cols and db.view_count == 1
