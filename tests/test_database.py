@@ -299,6 +299,16 @@ def test_json_shapes_and_exports(views, view_files, tmp_path, capsys):
         assert db.view_count == 1
 
 
+def test_empty_model_info_is_valid_json(tmp_path, capsys):
+    path = tmp_path / "e.db"
+    assert main(["new", str(path), "--planes", "z:0:10:5"]) == 0
+    capsys.readouterr()
+    code, out, _ = run_cli(["info", str(path), "--json"], capsys)
+    info = json.loads(out)
+    jsonschema.validate(info, json.loads((SCHEMAS / "info.schema.json").read_text()))
+    assert info["views"] == 0 and info["volume"] is None and info["volume_bounds"][1] is None
+
+
 def test_help_has_examples(capsys):
     for cmd in ("new", "add", "info", "gaps", "history", "export", "show", "model", "fuse", "sections", "simulate"):
         with pytest.raises(SystemExit):

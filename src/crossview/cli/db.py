@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -130,6 +131,8 @@ def info_dict(db) -> dict:
     curves = sum(len(model[k]) for k in range(len(model)))
     closed = sum(c.closed for k in range(len(model)) for c in model[k])
     lo, hi = model.volume_bounds if len(model) and _parallel(db) else (None, None)
+    # JSON has no infinity: an unbounded side (a plane never seen) is null
+    lo, hi = (None if v is None or not math.isfinite(v) else v for v in (lo, hi))
     area = db.surface_area()
     if area is None and _parallel(db) and db.view_count:
         area = model.surface_area
@@ -151,7 +154,7 @@ def run_info(args) -> int:
     with _open(args.model, readonly=True) as db:
         info = info_dict(db)
     if args.json:
-        print(json.dumps(info))
+        print(json.dumps(info, allow_nan=False))
     else:
         vol = "incomplete" if info["volume"] is None else f"{info['volume']:.3f} {info['units']}^3"
         print(f"{args.model}: {info['views']} views, {info['planes']} planes, {info['curves']} curves "
