@@ -12,8 +12,8 @@ PLANES = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
 
 
 def slab_volume(solid, planes):
-    z0, z1 = float(planes.heights.min()), float(planes.heights.max())
-    return (solid & cv.box([0, 0, 0.5 * (z0 + z1)], [1e4, 1e4, z1 - z0])).volume
+    """Exact volume of the solid between the family's first and last planes."""
+    return solid.slab(planes.normal, float(planes.heights.min()), float(planes.heights.max())).volume
 
 
 def contour_errors(model, solid):

@@ -165,3 +165,14 @@ def test_bad_mesh_files(tmp_path):
 def test_impossible_values(call, message):
     with pytest.raises(cv.InputError, match=message):
         call()
+
+
+def test_slab_between_two_parallel_planes():
+    ball = cv.sphere([0, 0, 0], 20)
+    part = ball.slab([0, 0, 2], -5.0, 10.0)  # a non-unit normal: heights along the unit normal
+    h = lambda z: np.pi * (20 ** 2 * z - z ** 3 / 3)  # noqa: E731  (volume of the ball below height z, from 0)
+    assert np.isclose(part.volume, h(10) - h(-5), rtol=1e-3)
+    tilted = ball.slab([1, 1, 0], -5.0, 10.0)
+    assert np.isclose(tilted.volume, part.volume, rtol=1e-3)  # a sphere does not care which way
+    with pytest.raises(cv.InputError, match="slab"):
+        ball.slab([0, 0, 1], 3.0, 1.0)

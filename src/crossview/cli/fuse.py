@@ -97,18 +97,13 @@ def run(args) -> int:
         _atomic_write(path, lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))
         report.update(mesh=str(path), mesh_watertight=bool(mesh.is_watertight), mesh_volume=float(mesh.volume),
                       mesh_s=time.perf_counter() - t1, surface_area=float(mesh.area))
-    if scene is not None:
-        heights = planes.heights if hasattr(planes, "heights") else None
-        if heights is not None:
-            from ..scene import box
-
-            z0, z1 = float(min(heights)), float(max(heights))
-            c = planes.origin + 0.5 * (z0 + z1) * planes.normal
-            slab = scene.solid & box(c, [1e6, 1e6, z1 - z0]).rotated(_align_z(planes.normal)) \
-                if abs(planes.normal[2]) < 1 - 1e-12 else scene.solid & box(c, [1e6, 1e6, z1 - z0])
-            report["exact_volume"] = slab.volume
-            if model.volume is not None:
-                report["volume_error"] = model.volume / slab.volume - 1
+    if scene is not None and hasattr(planes, "heights"):
+        # The model knows nothing beyond its first and last planes: compare with the solid between them.
+        offset = float(planes.normal @ planes.origin)
+        slab = scene.solid.slab(planes.normal, offset + float(min(planes.heights)), offset + float(max(planes.heights)))
+        report["exact_volume"] = slab.volume
+        if model.volume is not None:
+            report["volume_error"] = model.volume / slab.volume - 1
     text = json.dumps(report, indent=2)
     _atomic_write(out / "report.json", lambda fh: fh.write(text.encode()))
     summary = (f"{len(views)} views, {model.closed_planes}/{len(model)} planes closed, completeness "
@@ -120,9 +115,3 @@ def run(args) -> int:
     print(summary + f" -> {out}/")
     return 0
 
-
-def _align_z(normal):
-    """A rotation taking +z to ``normal`` (for the clipping slab of a tilted family)."""
-    from ..scene.solids import _z_to
-
-    return _z_to(normal / (normal @ normal) ** 0.5)

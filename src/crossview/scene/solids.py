@@ -129,6 +129,16 @@ class Solid:
             polys.append(shapely.Polygon(rings[k], holes))
         return shapely.MultiPolygon(polys)
 
+    def slab(self, normal, low: float, high: float) -> "Solid":
+        """The part of the solid with ``low <= dot(unit normal, X) <= high`` (manifold3d trims)."""
+        n = _vec(normal, "normal")
+        length = np.linalg.norm(n)
+        if length == 0 or not low <= high:
+            raise InputError(f"slab: needs a non-zero normal and low <= high, got {normal!r}, {low!r}, {high!r}")
+        n = n / length
+        m = self._m.trim_by_plane(tuple(n), float(low)).trim_by_plane(tuple(-n), -float(high))
+        return Solid(m)
+
     # -- transforms -------------------------------------------------------
     def transformed(self, matrix) -> "Solid":
         """Apply a (4, 4) or (3, 4) affine matrix (rigid motion and/or scaling)."""
