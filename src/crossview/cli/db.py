@@ -29,7 +29,7 @@ def register(sub) -> None:
     p = _parser(sub, "add", "add views to a model, in order", "Fuse range-image files into a model, one transaction "
                 "per view; a view already in the model is skipped.", "crossview add seed.db out/view1.npz out/view2.npz")
     p.add_argument("model", metavar="MODEL")
-    p.add_argument("views", nargs="+", metavar="VIEW", help="crossview range-image files (.npz)")
+    p.add_argument("views", nargs="+", metavar="VIEW", help="range-image files (.npz), PLY range grids, .conf files")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or per-view lines")
     p.set_defaults(run=run_add)
 
@@ -112,16 +112,16 @@ def _add_all(db, items, quiet):
 
 
 def run_add(args) -> int:
-    from ..rangeimage import load_view
-
     from ..errors import InputError
+    from .importer import read_any
 
-    items = [(load_view(p), Path(p)) for p in args.views]  # every file is checked before anything is added
+    # every file is read and checked before anything is added; a .conf stands for the scans it lists
+    items = [(v, Path(p) if str(p).endswith(".npz") else None) for p in args.views for v in read_any(p)]
     with _open(args.model) as db:
         units = db.units or items[0][0].units
         for view, path in items:
             if view.units != units:
-                raise InputError(f"{path}: units {view.units!r} differ from the model's {units!r}")
+                raise InputError(f"{path or view.name}: units {view.units!r} differ from the model's {units!r}")
         _add_all(db, items, args.quiet)
     return 0
 
@@ -257,7 +257,7 @@ def run_model(args) -> int:
     items = []
     for path in args.inputs:
         views, _ = load_inputs([path])
-        items.extend((v, None if str(path).endswith(".toml") else Path(path)) for v in views)
+        items.extend((v, Path(path) if str(path).endswith(".npz") else None) for v in views)
     db = ModelDatabase.create(args.output, planes)
     with db:
         _add_all(db, items, args.quiet)

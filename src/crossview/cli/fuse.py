@@ -27,7 +27,7 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEW",
-                   help="a scene file (.toml, simulated) or crossview range-image files (.npz)")
+                   help="a scene file (.toml, simulated), range-image files (.npz), PLY range grids or .conf files")
     p.add_argument("--planes", metavar="SPEC", required=True,
                    help="AXIS:START:STOP:STEP (AXIS x, y or z) or a plane-family TOML file")
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder (created if missing)")
@@ -40,8 +40,8 @@ def register(sub) -> None:
 
 def load_inputs(paths):
     """(views, scene or None) from scene files and range-image files, in order."""
-    from ..rangeimage import load_view
     from ..scene import load_scene
+    from .importer import read_any
 
     views, scene = [], None
     for path in paths:
@@ -49,7 +49,7 @@ def load_inputs(paths):
             scene = load_scene(path)
             views.extend(scene.scan())
         else:
-            views.append(load_view(path))
+            views.extend(read_any(path))
     return views, scene
 
 

@@ -6,11 +6,11 @@ import argparse
 import sys
 
 from ..errors import CrossviewError
-from . import db, fuse, sections, simulate
+from . import db, fuse, importer, sections, simulate
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (simulate, sections, fuse, db)
+COMMANDS = (simulate, sections, fuse, db, importer)
 
 
 def build_parser() -> argparse.ArgumentParser:

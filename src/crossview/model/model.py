@@ -193,7 +193,8 @@ class CrossSectionModel:
         out = []
         for p in self._pieces[k]:
             q = np.asarray(p.pts, float)
-            ends = () if p.closed else (p.head, p.tail)
+            # an open piece made from pieces of a loop may carry no reason: its data simply ended
+            ends = () if p.closed else (p.head or "missing", p.tail or "missing")
             nan = np.full((len(q), 2), np.nan)
             out.append(Curve(plane.to_3d(q), q, p.closed, ends, k, nan, np.full(len(q), np.nan), "model"))
         return out
@@ -225,7 +226,7 @@ class CrossSectionModel:
             pl = self.planes[k]
             for a, b in zip(rows, cols):
                 out.append(Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
-                               (opened[a].tail, opened[b].head)))
+                               (opened[a].tail or "missing", opened[b].head or "missing")))
         return out
 
     def plane_completeness(self, k: int) -> float:

@@ -1,0 +1,52 @@
+"""``crossview import``: real scanners' files to crossview range-image files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+EXAMPLE = """example:
+  crossview import ../shared/data/stanford-bunny/bun.conf -o bunny
+      writes bunny/bun000.npz ... one range-image file per scan, posed as the .conf says"""
+
+READABLE = (".ply", ".conf", ".npz")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("import", help="convert scanner files to crossview range-image files",
+                       description="Read PLY range grids (Stanford / Cyberware layout or crossview's own) and "
+                                   "Stanford .conf files (the scans they list, posed), and write one crossview "
+                                   "range-image file (.npz) per scan.",
+                       epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf")
+    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    p.add_argument("--units", metavar="UNIT", help="length unit of the files (default: metres for Stanford data)")
+    p.set_defaults(run=run)
+
+
+def read_any(path, units=None):
+    """RangeImages from a file of any readable kind (.npz, .ply range grid, .conf)."""
+    from ..errors import FileFormatError
+    from ..rangeimage import load_view
+    from ..rangeimage.readers import read_conf, read_ply_grid
+
+    p = Path(path)
+    ext = p.suffix.lower()
+    if ext == ".npz":
+        return [load_view(p)]
+    if ext == ".ply":
+        return [read_ply_grid(p, units=units)]
+    if ext == ".conf":
+        return read_conf(p, units=units or "m")
+    raise FileFormatError(f"{p}: unsupported file type {ext!r} (readable: {', '.join(READABLE)})")
+
+
+def run(args) -> int:
+    from .simulate import prepare_output_dir
+
+    views = [v for f in args.files for v in read_any(f, args.units)]  # all read before anything is written
+    out = prepare_output_dir(args.output)
+    for v in views:
+        v.save(out / f"{v.name}.npz")
+    print(f"{len(views)} range images written to {out}/")
+    return 0

@@ -1,0 +1,225 @@
+"""PLY range grids (Stanford / Cyberware layout, and crossview's own export) and .conf files."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ...errors import FileFormatError, InputError
+from ...geometry import Pose
+from ..image import RangeImage
+
+__all__ = ["read_ply_grid", "read_conf", "PLY_TYPES"]
+
+PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+def _header(path: Path, data: bytes):
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise FileFormatError(f"{path}: not a PLY file (no 'ply' ... 'end_header')")
+    nl = data.find(b"\n", end)
+    body_start = nl + 1 if nl >= 0 else len(data)
+    lines = data[:end].decode("ascii", "replace").replace("\r", "").split("\n")
+    fmt, elements, info = None, [], {}
+    for line in lines[1:]:
+        w = line.split()
+        if not w or w[0] in ("comment",):
+            continue
+        if w[0] == "format":
+            fmt = w[1]
+        elif w[0] == "obj_info":
+            info[w[1]] = w[2:]
+        elif w[0] == "element":
+            elements.append({"name": w[1], "count": int(w[2]), "props": []})
+        elif w[0] == "property":
+            if not elements:
+                raise FileFormatError(f"{path}: property before any element")
+            if w[1] == "list":
+                for t in (w[2], w[3]):
+                    if t not in PLY_TYPES:
+                        raise FileFormatError(f"{path}: unknown PLY property type {t!r} in {line.strip()!r}")
+                elements[-1]["props"].append((w[4], "list", w[2], w[3]))
+            else:
+                if w[1] not in PLY_TYPES:
+                    raise FileFormatError(f"{path}: unknown PLY property type {w[1]!r} in {line.strip()!r}")
+                elements[-1]["props"].append((w[2], w[1]))
+    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
+        raise FileFormatError(f"{path}: unsupported PLY format {fmt!r}")
+    return fmt, elements, info, body_start
+
+
+def _parse_ascii(path, body: bytes, elements):
+    tokens = body.split()
+    pos = 0
+    out = {}
+    for el in elements:
+        props = el["props"]
+        if all(len(p) == 2 for p in props):
+            n = el["count"] * len(props)
+            if pos + n > len(tokens):
+                raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
+            out[el["name"]] = np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(props))
+            pos += n
+        elif len(props) == 1:  # one list per element (range_grid, faces)
+            lists = []
+            try:
+                for _ in range(el["count"]):
+                    c = int(tokens[pos])
+                    lists.append([int(x) for x in tokens[pos + 1:pos + 1 + c]])
+                    if len(lists[-1]) != c:
+                        raise IndexError
+                    pos += 1 + c
+            except (IndexError, ValueError):
+                raise FileFormatError(f"{path}: truncated or malformed in element {el['name']!r}") from None
+            out[el["name"]] = lists
+        else:
+            raise FileFormatError(f"{path}: element {el['name']!r} mixes lists and scalars (not a range grid)")
+    return out
+
+
+def _parse_binary(path, body: bytes, elements, big: bool):
+    e = ">" if big else "<"
+    pos = 0
+    out = {}
+    for el in elements:
+        props = el["props"]
+        if all(len(p) == 2 for p in props):
+            dt = np.dtype([(p[0], e + PLY_TYPES[p[1]]) for p in props])
+            n = el["count"] * dt.itemsize
+            if pos + n > len(body):
+                raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
+            rec = np.frombuffer(body, dt, el["count"], pos)
+            out[el["name"]] = np.column_stack([rec[p[0]].astype(float) for p in props])
+            pos += n
+        elif len(props) == 1:
+            _, _, ct, it = props[0]
+            cdt, idt = np.dtype(e + PLY_TYPES[ct]), np.dtype(e + PLY_TYPES[it])
+            lists = []
+            for _ in range(el["count"]):
+                if pos + cdt.itemsize > len(body):
+                    raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
+                c = int(np.frombuffer(body, cdt, 1, pos)[0])
+                pos += cdt.itemsize
+                if pos + c * idt.itemsize > len(body):
+                    raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
+                lists.append(np.frombuffer(body, idt, c, pos).tolist())
+                pos += c * idt.itemsize
+            out[el["name"]] = lists
+        else:
+            raise FileFormatError(f"{path}: element {el['name']!r} mixes lists and scalars (not a range grid)")
+    return out
+
+
+def read_ply_grid(path, units: str | None = None, pose: Pose | None = None) -> RangeImage:
+    """A range image from a PLY file holding a ``range_grid`` element.
+
+    Parameters
+    ----------
+    path : str or Path
+    units : str, optional
+        Length unit of the coordinates. Default: crossview's ``obj_info crossview_units``
+        when present, else metres (the Stanford scans' unit).
+    pose : Pose, optional
+        Scanner frame to modeling frame. Default: crossview's ``obj_info
+        crossview_pose_*`` when present, else the identity.
+
+    Returns
+    -------
+    RangeImage
+        On a :class:`~crossview.sensors.GridDevice`: pixel (i, j) is grid cell
+        ``i * num_cols + j``; its beam is its vertex's direction and its range
+        the vertex's distance from the scanner origin; empty cells are no return.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileFormatError(f"{p}: PLY file not found")
+    data = p.read_bytes()
+    fmt, elements, info, start = _header(p, data)
+    names = [el["name"] for el in elements]
+    if "range_grid" not in names or "vertex" not in names:
+        raise FileFormatError(f"{p}: no 'vertex' and 'range_grid' elements (not a range grid)")
+    try:
+        cols, rows = int(info["num_cols"][0]), int(info["num_rows"][0])
+    except (KeyError, IndexError, ValueError):
+        raise FileFormatError(f"{p}: missing obj_info num_cols / num_rows") from None
+    grid_el = elements[names.index("range_grid")]
+    if grid_el["count"] != rows * cols:
+        raise FileFormatError(f"{p}: range_grid has {grid_el['count']} cells, num_rows x num_cols is {rows * cols}")
+    vprops = [q[0] for q in elements[names.index("vertex")]["props"]]
+    if vprops[:3] != ["x", "y", "z"]:
+        raise FileFormatError(f"{p}: vertex properties must start with x, y, z, got {vprops[:3]}")
+    body = data[start:]
+    parsed = _parse_ascii(p, body, elements) if fmt == "ascii" else _parse_binary(p, body, elements,
+                                                                                   fmt == "binary_big_endian")
+    verts = parsed["vertex"][:, :3]
+    idx = np.array([c[0] if c else -1 for c in parsed["range_grid"]], np.int64)
+    if idx.size and (idx.max() >= len(verts) or idx.min() < -1):
+        bad = int(idx[(idx >= len(verts)) | (idx < -1)][0])
+        raise FileFormatError(f"{p}: range_grid index {bad} out of range (the file has {len(verts)} vertices)")
+    pts = np.full((rows * cols, 3), np.nan)
+    pts[idx >= 0] = verts[idx[idx >= 0]]
+    pts = pts.reshape(rows, cols, 3)
+    if units is None:
+        units = info.get("crossview_units", ["m"])[0]
+    if pose is None:
+        if "crossview_pose_rotation" in info:
+            try:
+                R = np.array(info["crossview_pose_rotation"], float).reshape(3, 3)
+                t = np.array(info["crossview_pose_translation"], float)
+                pose = Pose(R, t)
+            except (KeyError, ValueError, InputError) as exc:
+                raise FileFormatError(f"{p}: bad crossview pose in obj_info ({exc})") from None
+        else:
+            pose = Pose.identity()
+    if info.get("crossview_frame", ["device"])[0] == "model":
+        pts = pose.apply_inverse(pts)
+    try:
+        return RangeImage.from_points(pts, pose, units=units, name=p.stem)
+    except InputError as exc:
+        raise FileFormatError(f"{p}: {exc}") from None
+
+
+def read_conf(path, units: str = "m") -> list[RangeImage]:
+    """The scans a Stanford ``.conf`` file lists, posed as it says.
+
+    Each ``bmesh FILE tx ty tz qx qy qz qw`` line names a PLY range grid
+    (relative to the .conf file) and its pose. Convention (checked against
+    the bunny's reference mesh in the tests): a scan point x maps to the
+    common frame as ``X = R(q)^T x + t``, R(q) being the rotation of the unit
+    quaternion (qx, qy, qz, qw). ``camera`` lines are viewer settings and are
+    ignored.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileFormatError(f"{p}: .conf file not found")
+    views = []
+    for n, line in enumerate(p.read_text().splitlines(), 1):
+        w = line.split()
+        if not w or w[0] != "bmesh":
+            continue
+        if len(w) != 9:
+            raise FileFormatError(f"{p}: line {n}: expected 'bmesh FILE tx ty tz qx qy qz qw', got {line.strip()!r}")
+        try:
+            t = np.array(w[2:5], float)
+            q = np.array(w[5:9], float)
+        except ValueError:
+            raise FileFormatError(f"{p}: line {n}: numbers expected in {line.strip()!r}") from None
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q)) and np.linalg.norm(q) > 0):
+            raise FileFormatError(f"{p}: line {n}: pose must be finite with a non-zero quaternion")
+        R = Rotation.from_quat(q / np.linalg.norm(q)).as_matrix().T
+        views.append(read_ply_grid(p.parent / w[1], units=units, pose=Pose(R, t)))
+    if not views:
+        raise FileFormatError(f"{p}: no 'bmesh' lines")
+    return views
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(read_ply_grid(sys.argv[1]))

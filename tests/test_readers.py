@@ -1,0 +1,109 @@
+"""Readers of scanners' files: PLY range grids (binary and ASCII), Stanford .conf poses, damaged files."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+import crossview as cv
+from crossview.cli.main import main
+from crossview.rangeimage.readers import read_conf, read_ply_grid
+from conftest import spherical_sensor
+
+BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "stanford-bunny"
+needs_bunny = pytest.mark.skipif(not (BUNNY / "bun.conf").is_file(),
+                                 reason=f"Stanford bunny data not found at {BUNNY} (../shared/data)")
+PLANES = cv.ParallelPlanes.from_range([0, 0, 1], -25.0, 25.0, 5.0)
+
+
+@pytest.fixture(scope="module")
+def view():
+    sensor = spherical_sensor([0.0, -200.0, 40.0], [0, 0, 0], rows=80, cols=96, alpha=(-10, 10), beta=(-12, 12))
+    return cv.Scene([("ball", cv.sphere([0, 0, 0], 30))], [sensor]).scan()[0]
+
+
+def ascii_ply(view, path):
+    pts = view.points("device")
+    valid = view.valid.reshape(-1)
+    xyz = pts.reshape(-1, 3)[valid]
+    index = np.cumsum(valid) - 1
+    lines = ["ply", "format ascii 1.0", f"obj_info num_cols {view.shape[1]}", f"obj_info num_rows {view.shape[0]}",
+             f"element vertex {len(xyz)}", "property float x", "property float y", "property float z",
+             f"element range_grid {valid.size}", "property list uchar int vertex_indices", "end_header"]
+    lines += [f"{x:.7g} {y:.7g} {z:.7g}" for x, y, z in xyz]
+    lines += [f"1 {i}" if v else "0" for v, i in zip(valid, index)]
+    Path(path).write_text("\r\n".join(lines) + "\r\n")  # Stanford's files have CRLF line ends
+
+
+def test_ply_round_trip_gives_the_same_sections(view, tmp_path):
+    view.to_ply(tmp_path / "v.ply")
+    back = read_ply_grid(tmp_path / "v.ply")
+    assert back.units == "mm" and back.pose == view.pose and back.device.type == "grid"
+    a, b = cv.extract_sections(view, PLANES), cv.extract_sections(back, PLANES)
+    assert [len(x) for x in a] == [len(x) for x in b] and len(a.curves) > 5
+    for ca, cb in zip(a.curves, b.curves):
+        assert np.allclose(ca.points, cb.points, atol=1e-3)  # float32 vertices in the file
+
+
+def test_ascii_and_binary_agree(view, tmp_path):
+    view.to_ply(tmp_path / "b.ply")
+    ascii_ply(view, tmp_path / "a.ply")
+    a = read_ply_grid(tmp_path / "a.ply", units="mm", pose=view.pose)
+    b = read_ply_grid(tmp_path / "b.ply")
+    assert np.array_equal(np.isnan(a.ranges), np.isnan(b.ranges))
+    assert np.allclose(a.ranges, b.ranges, equal_nan=True, rtol=1e-6)
+
+
+@needs_bunny
+def test_stanford_conf_pose_convention_against_the_reference_mesh():
+    # Credit: Stanford Computer Graphics Laboratory (Stanford 3D Scanning Repository).
+    import trimesh
+
+    ref = trimesh.load(BUNNY / "reconstruction" / "bun_zipper.ply", process=False)
+    tree = cKDTree(ref.vertices)
+    views = read_conf(BUNNY / "bun.conf")
+    assert [v.name for v in views][:3] == ["bun000", "bun045", "bun090"] and len(views) == 10
+    for v in views:
+        assert v.units == "m" and v.shape == (400, 512)
+        d = tree.query(v.points("model")[v.valid])[0]
+        assert np.median(d) < 0.001  # within 1 mm of the reference (its vertices are ~1 mm apart)
+    # the other reading of the quaternion puts bun045 centimetres off: the test can tell them apart
+    line = next(l for l in (BUNNY / "bun.conf").read_text().splitlines() if "bun045" in l).split()
+    t, q = np.array(line[2:5], float), np.array(line[5:9], float)
+    wrong = cv.Pose(Rotation.from_quat(q).as_matrix(), t)
+    v = views[1]
+    d = tree.query(wrong.apply(v.points("device")[v.valid]))[0]
+    assert np.median(d) > 0.01
+
+
+def test_damaged_ply_files(view, tmp_path):
+    view.to_ply(tmp_path / "v.ply")
+    raw = (tmp_path / "v.ply").read_bytes()
+    (tmp_path / "trunc.ply").write_bytes(raw[: len(raw) - 500])
+    with pytest.raises(cv.FileFormatError, match="trunc.ply: truncated"):
+        read_ply_grid(tmp_path / "trunc.ply")
+    (tmp_path / "type.ply").write_bytes(raw.replace(b"property float z", b"property quad z", 1))
+    with pytest.raises(cv.FileFormatError, match="unknown PLY property type 'quad'"):
+        read_ply_grid(tmp_path / "type.ply")
+    (tmp_path / "nogrid.ply").write_bytes(raw.replace(b"obj_info num_cols", b"obj_info nm_cols", 1))
+    with pytest.raises(cv.FileFormatError, match="num_cols"):
+        read_ply_grid(tmp_path / "nogrid.ply")
+    ascii_ply(view, tmp_path / "a.ply")
+    data = (tmp_path / "a.ply").read_bytes().replace(b"\r\n1 0\r\n", b"\r\n1 999999\r\n", 1)
+    (tmp_path / "range.ply").write_bytes(data)
+    with pytest.raises(cv.FileFormatError, match="range_grid index 999999 out of range"):
+        read_ply_grid(tmp_path / "range.ply")
+    (tmp_path / "x.conf").write_text("bmesh a.ply 0 0 0 0 0 0\n")
+    with pytest.raises(cv.FileFormatError, match="x.conf: line 1"):
+        read_conf(tmp_path / "x.conf")
+
+
+def test_import_command(view, tmp_path, capsys):
+    view.to_ply(tmp_path / "v.ply")
+    assert main(["import", str(tmp_path / "v.ply"), "-o", str(tmp_path / "out")]) == 0
+    back = cv.load_view(tmp_path / "out" / "v.npz")
+    assert back.device.type == "grid" and back.pose == view.pose
+    assert main(["import", str(tmp_path / "v.xyz"), "-o", str(tmp_path / "out")]) == 2
+    assert "unsupported file type '.xyz'" in capsys.readouterr().err
