@@ -107,3 +107,52 @@ def test_import_command(view, tmp_path, capsys):
     assert back.device.type == "grid" and back.pose == view.pose
     assert main(["import", str(tmp_path / "v.xyz"), "-o", str(tmp_path / "out")]) == 2
     assert "unsupported file type '.xyz'" in capsys.readouterr().err
+
+
+E57 = BUNNY.parent / "e57"
+needs_e57 = pytest.mark.skipif(not (E57 / "pumpARowColumnIndexNoInvalidPoints.e57").is_file(),
+                               reason=f"E57 test scans not found at {E57} (../shared/data)")
+
+
+@needs_e57
+def test_pump_scan_sections_never_bridge_no_return_cells():
+    # libE57 test data, (c) 2008 Carnahan-Proctor and Cross, Inc. (libE57 Test Data License).
+    from crossview.rangeimage.readers import read_e57
+
+    (view,) = read_e57(E57 / "pumpARowColumnIndexNoInvalidPoints.e57")
+    assert view.shape == (1074, 345) and view.units == "m"
+    assert view.valid.sum() == 155201 and 0.40 < view.valid.mean() < 0.43  # 41.9% of cells hold a point
+    planes = cv.ParallelPlanes([0, 0, 1], [-1.0, -0.5, 0.0, 0.5, 1.0])
+    sections = cv.extract_sections(view, planes)
+    assert sum(len(c) for c in sections.curves) > 200
+    ok = view.valid
+    for c in sections.curves:
+        mid = 0.5 * (c.pixels[1:] + c.pixels[:-1])
+        i, j = np.floor(mid[:, 0]).astype(int), np.floor(mid[:, 1]).astype(int)
+        i, j = np.clip(i, 0, ok.shape[0] - 2), np.clip(j, 0, ok.shape[1] - 2)
+        corners = ok[i, j].astype(int) + ok[i + 1, j] + ok[i, j + 1] + ok[i + 1, j + 1]
+        assert np.all(corners >= 3)  # every step of every curve lies in a cell with data
+        assert np.all(np.abs(np.diff(c.pixels, axis=0)).max(axis=1) <= 1.0 + 1e-9)
+
+
+@needs_e57
+def test_e57_without_a_grid_is_refused():
+    from crossview.rangeimage.readers import read_e57
+
+    with pytest.raises(cv.FileFormatError, match="tiny_spherical.e57: scan 0 has no rowIndex/columnIndex grid"):
+        read_e57(E57 / "tiny_spherical.e57")
+
+
+def test_e57_round_trip_gives_the_same_sections(view, tmp_path):
+    from crossview.rangeimage.readers import read_e57, write_e57
+
+    write_e57([view], tmp_path / "v.e57")
+    (back,) = read_e57(tmp_path / "v.e57")
+    assert back.shape == view.shape and np.allclose(back.pose.matrix, view.pose.matrix)
+    a, b = cv.extract_sections(view, PLANES), cv.extract_sections(back, PLANES)
+    assert [len(x) for x in a] == [len(x) for x in b] and len(a.curves) > 5
+    for ca, cb in zip(a.curves, b.curves):
+        assert np.allclose(ca.points, cb.points, atol=1e-6)
+    (tmp_path / "junk.e57").write_bytes(b"not an e57 file at all" * 50)
+    with pytest.raises(cv.FileFormatError, match="junk.e57: not a readable E57 file"):
+        read_e57(tmp_path / "junk.e57")

@@ -9,16 +9,16 @@ EXAMPLE = """example:
   crossview import ../shared/data/stanford-bunny/bun.conf -o bunny
       writes bunny/bun000.npz ... one range-image file per scan, posed as the .conf says"""
 
-READABLE = (".ply", ".conf", ".npz")
+READABLE = (".ply", ".conf", ".e57", ".npz")
 
 
 def register(sub) -> None:
     p = sub.add_parser("import", help="convert scanner files to crossview range-image files",
-                       description="Read PLY range grids (Stanford / Cyberware layout or crossview's own) and "
-                                   "Stanford .conf files (the scans they list, posed), and write one crossview "
-                                   "range-image file (.npz) per scan.",
+                       description="Read PLY range grids (Stanford / Cyberware layout or crossview's own), "
+                                   "Stanford .conf files (the scans they list, posed) and structured E57 scans, "
+                                   "and write one crossview range-image file (.npz) per scan.",
                        epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf")
+    p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf, .e57")
     p.add_argument("-o", "--output", metavar="DIR", required=True)
     p.add_argument("--units", metavar="UNIT", help="length unit of the files (default: metres for Stanford data)")
     p.set_defaults(run=run)
@@ -28,7 +28,7 @@ def read_any(path, units=None):
     """RangeImages from a file of any readable kind (.npz, .ply range grid, .conf)."""
     from ..errors import FileFormatError
     from ..rangeimage import load_view
-    from ..rangeimage.readers import read_conf, read_ply_grid
+    from ..rangeimage.readers import read_conf, read_e57, read_ply_grid
 
     p = Path(path)
     ext = p.suffix.lower()
@@ -38,6 +38,8 @@ def read_any(path, units=None):
         return [read_ply_grid(p, units=units)]
     if ext == ".conf":
         return read_conf(p, units=units or "m")
+    if ext == ".e57":
+        return read_e57(p)
     raise FileFormatError(f"{p}: unsupported file type {ext!r} (readable: {', '.join(READABLE)})")
 
 
