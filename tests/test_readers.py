@@ -156,3 +156,40 @@ def test_e57_round_trip_gives_the_same_sections(view, tmp_path):
     (tmp_path / "junk.e57").write_bytes(b"not an e57 file at all" * 50)
     with pytest.raises(cv.FileFormatError, match="junk.e57: not a readable E57 file"):
         read_e57(tmp_path / "junk.e57")
+
+
+def test_depth_png_and_tiff_with_camera_file(tmp_path, capsys):
+    import json
+
+    import tifffile
+    from PIL import Image
+
+    from crossview.rangeimage.readers import read_depth
+
+    ball = cv.sphere([0, 0, 0], 40)
+    R = cv.look_at_rotation([0.0, -300.0, 60.0], [0, 0, 0], [0, 0, 1])
+    cam = cv.Sensor("cam", cv.PinholeDevice.from_fov(120, 160, 30.0), cv.Pose(R, [0.0, -300.0, 60.0]))
+    view = cv.Scene([("ball", ball)], [cam]).scan()[0]
+    d = cam.device
+    camera = {"fx": d.fx, "fy": d.fy, "cx": d.cx, "cy": d.cy, "depth_scale": 0.01, "units": "mm",
+              "pose": view.pose.to_dict()}
+    counts = np.nan_to_num(np.round(view.depth() / 0.01), nan=0).astype(np.uint16)
+    Image.fromarray(counts).save(tmp_path / "frame.png")
+    (tmp_path / "frame.json").write_text(json.dumps(camera))
+    png = read_depth(tmp_path / "frame.png")
+    assert png.device.type == "pinhole" and png.pose == view.pose
+    assert np.array_equal(png.valid, view.valid)
+    assert np.nanmax(np.abs(png.ranges - view.ranges)) < 0.01  # quantised to 0.01 mm of depth
+    tifffile.imwrite(tmp_path / "frame.tif", view.depth())
+    tif = read_depth(tmp_path / "frame.tif", {**camera, "depth_scale": 1.0})
+    assert np.allclose(tif.ranges, view.ranges, equal_nan=True, rtol=1e-6)
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], -30.0, 30.0, 10.0)
+    a, b = cv.extract_sections(view, planes), cv.extract_sections(tif, planes)
+    assert [len(x) for x in a] == [len(x) for x in b]
+    with pytest.raises(cv.InputError, match="camera.fx: missing"):
+        read_depth(tmp_path / "frame.tif", {"fy": 1, "cx": 1, "cy": 1})
+    Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(tmp_path / "rgb.png")
+    with pytest.raises(cv.FileFormatError, match="rgb.png: expected a 16-bit or float depth image"):
+        read_depth(tmp_path / "rgb.png", camera)
+    assert main(["import", str(tmp_path / "frame.png"), "-o", str(tmp_path / "out")]) == 0
+    assert cv.load_view(tmp_path / "out" / "frame.npz").device.type == "pinhole"

@@ -9,7 +9,7 @@ EXAMPLE = """example:
   crossview import ../shared/data/stanford-bunny/bun.conf -o bunny
       writes bunny/bun000.npz ... one range-image file per scan, posed as the .conf says"""
 
-READABLE = (".ply", ".conf", ".e57", ".npz")
+READABLE = (".ply", ".conf", ".e57", ".png", ".tif", ".tiff", ".npz")
 
 
 def register(sub) -> None:
@@ -18,7 +18,7 @@ def register(sub) -> None:
                                    "Stanford .conf files (the scans they list, posed) and structured E57 scans, "
                                    "and write one crossview range-image file (.npz) per scan.",
                        epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf, .e57")
+    p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf, .e57, depth .png/.tif (with a .json camera file)")
     p.add_argument("-o", "--output", metavar="DIR", required=True)
     p.add_argument("--units", metavar="UNIT", help="length unit of the files (default: metres for Stanford data)")
     p.set_defaults(run=run)
@@ -28,7 +28,7 @@ def read_any(path, units=None):
     """RangeImages from a file of any readable kind (.npz, .ply range grid, .conf)."""
     from ..errors import FileFormatError
     from ..rangeimage import load_view
-    from ..rangeimage.readers import read_conf, read_e57, read_ply_grid
+    from ..rangeimage.readers import read_conf, read_depth, read_e57, read_ply_grid
 
     p = Path(path)
     ext = p.suffix.lower()
@@ -40,6 +40,8 @@ def read_any(path, units=None):
         return read_conf(p, units=units or "m")
     if ext == ".e57":
         return read_e57(p)
+    if ext in (".png", ".tif", ".tiff"):
+        return [read_depth(p)]  # intrinsics and pose from the JSON file beside it
     raise FileFormatError(f"{p}: unsupported file type {ext!r} (readable: {', '.join(READABLE)})")
 
 
