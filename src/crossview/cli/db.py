@@ -214,7 +214,7 @@ def contours_dict(db) -> dict:
 
 def run_export(args) -> int:
     from ..errors import InputError
-    from ..rangeimage.io import _atomic_write
+    from .._files import atomic_write as _atomic_write
 
     if not (args.contours or args.mesh or args.points):
         raise InputError("export: give at least one of --contours, --mesh, --points")

@@ -56,7 +56,7 @@ def load_inputs(paths):
 def run(args) -> int:
     from ..display import intensity_image, model_picture, save_png
     from ..model import CrossSectionModel
-    from ..rangeimage.io import _atomic_write
+    from .._files import atomic_write as _atomic_write
     from ..sections import parse_planes
     from .simulate import prepare_output_dir
 

@@ -34,7 +34,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..rangeimage import load_view
-    from ..rangeimage.io import _atomic_write
+    from .._files import atomic_write as _atomic_write
     from ..sections import extract_sections, median_ranges, parse_planes
 
     planes = parse_planes(args.planes)

@@ -315,7 +315,7 @@ def _view_bytes(view: RangeImage) -> bytes:
 def _sections_arrays(sections) -> dict:
     curves = sections.curves
     lengths = [len(c) for c in curves]
-    codes = {"": 0, "missing": 1, "jump": 2, "border": 3, "bound": 4}
+    codes = {r: i for i, r in enumerate(CrossSectionModel._REASON_CODES)}
     return {
         "offsets": np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
         "plane": np.array([c.plane for c in curves], np.int32),

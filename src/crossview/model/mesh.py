@@ -8,6 +8,7 @@ import shapely
 from skimage.measure import marching_cubes
 
 from ..errors import InputError
+from ..geometry.polyline import segment_distance
 from ..sections.planes import ParallelPlanes
 
 __all__ = ["contours_to_mesh"]
@@ -108,19 +109,12 @@ def _signed_distance(loops, gu, gv, cell):
         seg_b = np.vstack([np.roll(q, -1, axis=0) for q in loops])
         prev_b = np.vstack([np.roll(q, 1, axis=0) for q in loops])
         _, v = cKDTree(seg_a).query(p)
-        d = np.minimum(_seg_dist(p, seg_a[v], seg_b[v]), _seg_dist(p, prev_b[v], seg_a[v]))
+        d = np.minimum(segment_distance(p, seg_a[v], seg_b[v]), segment_distance(p, prev_b[v], seg_a[v]))
         # The sign there from the polygons themselves (the raster may be off by a pixel).
         region = _material(loops)
         shapely.prepare(region)
         sdf[rows, cols] = np.where(shapely.contains_xy(region, p[:, 0], p[:, 1]), -d, d)
     return sdf.astype(np.float32)
-
-
-def _seg_dist(p, a, b):
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
 def _material(loops):

@@ -23,6 +23,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
+from ..geometry.polyline import segment_distance
+
 __all__ = ["Piece", "merge_curve", "close_small_gaps"]
 
 #: Tangents of two observations of the same stretch agree at least this well (cosine).
@@ -191,8 +193,8 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
         prev[a] = b - 1 if p.closed else a
         nxt[b - 1] = a if p.closed else b - 1
     g = nearest
-    dist = np.minimum(_segment_distance(new.pts, all_pts[prev[g]], all_pts[g]),
-                      _segment_distance(new.pts, all_pts[g], all_pts[nxt[g]]))
+    dist = np.minimum(segment_distance(new.pts, all_pts[prev[g]], all_pts[g]),
+                      segment_distance(new.pts, all_pts[g], all_pts[nxt[g]]))
     sig_all = np.concatenate([p.sig for p in open_or_closed])
     fp_all = np.concatenate([p.fp for p in open_or_closed])
     tol = 3.0 * np.hypot(new.sig, sig_all[g]) + new.fp + fp_all[g]
@@ -296,14 +298,6 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
         result.append(pending_head)
         alive.append(True)
     return [p for p, a in zip(result, alive) if a and len(p) >= 2], new_length
-
-
-def _segment_distance(p, a, b):
-    """Distance from points p to segments a-b, row by row (all (N, 2))."""
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
 def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:

@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write as _atomic_write
 from ..errors import FileFormatError, InputError
 from ..geometry import Pose
 from ..sensors.devices import device_from_dict
@@ -30,28 +29,7 @@ from .image import RangeImage
 __all__ = ["save_view", "load_view", "write_ply_grid", "write_png16", "FORMAT", "VERSION"]
 
 FORMAT = "crossview-range-image"
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 VERSION = 1
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: never half a file."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise FileFormatError(f"{path}: folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give what open() would
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def _meta(view: RangeImage) -> dict:
