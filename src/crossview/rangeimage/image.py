@@ -120,15 +120,24 @@ class RangeImage:
         return (self.ranges * f).astype(np.float32)
 
     @classmethod
-    def from_points(cls, points, pose: Pose, units: str = "mm", name: str = "view", **kw) -> "RangeImage":
-        """A range image from an organized (H, W, 3) grid of device-frame points (NaN = no point).
+    def from_points(cls, points, pose: Pose, units: str = "mm", name: str = "view", viewpoint=None,
+                    **kw) -> "RangeImage":
+        """A range image from an organized (H, W, 3) grid of scanner-frame points (NaN = no point).
 
-        The device is a :class:`~crossview.sensors.GridDevice`: each pixel's beam is its
-        point's direction and its range the point's distance from the device origin.
+        The device is a :class:`~crossview.sensors.GridDevice`: each pixel's beam is the
+        direction from the ``viewpoint`` (default: the frame's origin) to its point, and its
+        range the distance between them. A viewpoint other than the origin (for a scanner
+        whose frame is not centred on it) moves the device origin there; the returned pose
+        accounts for it, so modeling-frame points are unchanged.
         """
         from ..sensors.devices import GridDevice
 
-        device, ranges = GridDevice.from_points(points)
+        p = np.asarray(points, dtype=np.float64)
+        if viewpoint is not None:
+            o = np.asarray(viewpoint, dtype=np.float64).reshape(3)
+            p = p - o
+            pose = pose.compose(Pose(np.eye(3), o))
+        device, ranges = GridDevice.from_points(p)
         return cls(ranges, device, pose, units=units, name=name, **kw)
 
     def with_ranges(self, ranges) -> "RangeImage":

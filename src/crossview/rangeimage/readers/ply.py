@@ -181,8 +181,15 @@ def read_ply_grid(path, units: str | None = None, pose: Pose | None = None) -> R
             pose = Pose.identity()
     if info.get("crossview_frame", ["device"])[0] == "model":
         pts = pose.apply_inverse(pts)
+    viewpoint = None
+    if "is_cyberware_data" in info and np.isfinite(pts).any():
+        # A Cyberware scan's frame is not centred on the scanner: its head translates and looks
+        # down -z at the object near the origin. A viewpoint on +z, half a metre above the
+        # highest point, gives beams within a few degrees of the true viewing direction, which
+        # is what the jump-edge test and the material side need.
+        viewpoint = np.array([0.0, 0.0, float(np.nanmax(pts[..., 2])) + 0.5])
     try:
-        return RangeImage.from_points(pts, pose, units=units, name=p.stem)
+        return RangeImage.from_points(pts, pose, units=units, name=p.stem, viewpoint=viewpoint)
     except InputError as exc:
         raise FileFormatError(f"{p}: {exc}") from None
 
