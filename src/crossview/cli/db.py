@@ -103,11 +103,10 @@ def _add_all(db, items, quiet):
         t = time.perf_counter()
         s = db.add(view, source=source)
         dt = time.perf_counter() - t
-        model = db.model() if not quiet else None
         if not quiet:
             msg = (f"{view.name}: skipped (already in the model)" if s.skipped else
                    f"{view.name}: {dt * 1e3:.0f} ms, {s.points_added} curve points, {s.gaps_closed} gaps closed, "
-                   f"completeness {100 * model.completeness:.1f}%")
+                   f"completeness {100 * s.completeness:.1f}%")
             bar.write(msg, file=sys.stderr)
 
 
