@@ -160,7 +160,7 @@ def test_concurrent_reader_during_adds(views, view_files, tmp_path):
     def reader():
         while not stop.is_set():
             try:
-                with ModelDatabase.open(path, readonly=True) as db:
+                with ModelDatabase.open(path, readonly=True) as db, db.snapshot():
                     n = db.view_count
                     h = len(db.history())
                     db.model()

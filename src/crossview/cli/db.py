@@ -150,7 +150,7 @@ def _parallel(db):
 
 
 def run_info(args) -> int:
-    with _open(args.model, readonly=True) as db:
+    with _open(args.model, readonly=True) as db, db.snapshot():
         info = info_dict(db)
     if args.json:
         print(json.dumps(info, allow_nan=False))

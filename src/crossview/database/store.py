@@ -152,6 +152,21 @@ class ModelDatabase:
     def close(self) -> None:
         self._conn.close()
 
+    def snapshot(self):
+        """A context in which every read sees one state of the file (one read transaction),
+        however many adds other processes commit meanwhile."""
+        db = self
+
+        class _Read:
+            def __enter__(self):
+                db._conn.execute("BEGIN")
+                return db
+
+            def __exit__(self, *exc):
+                db._conn.execute("COMMIT")
+
+        return _Read()
+
     def __enter__(self):
         return self
 
