@@ -306,17 +306,25 @@ def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
     wseg = new.w[max(i0 - 1, 0):min(i1 + 1, len(new))]
     if len(seg) < 2:
         return
-    # which of p's points does this stretch cover?
-    closest, s, t, d = _project(p.pts, seg)
-    tol = 3.0 * np.hypot(p.sig, np.median(new.sig)) + p.fp + np.median(new.fp)
-    covered = (d <= tol) & ~(((s == 0) & (t == 0)) | ((s == len(seg) - 2) & (t == 1)))
+    pts = np.array(p.pts, float)  # a private copy: piece arrays may be views shared with others
+    sig = np.asarray(p.sig, float)
+    fp = np.asarray(p.fp, float)
+    tol = 3.0 * np.hypot(sig, np.median(new.sig)) + fp + np.median(new.fp)
+    # Only points within their tolerance of the stretch's bounding box can be covered by it.
+    lo, hi = seg.min(axis=0), seg.max(axis=0)
+    near = np.all((pts >= lo - tol[:, None]) & (pts <= hi + tol[:, None]), axis=1)
+    if not near.any():
+        return
+    closest, s, t, d = _project(pts[near], seg)
+    covered = (d <= tol[near]) & ~(((s == 0) & (t == 0)) | ((s == len(seg) - 2) & (t == 1)))
     if not covered.any():
         return
-    wq = (1 - t) * wseg[s] + t * wseg[np.minimum(s + 1, len(wseg) - 1)]
-    wq = np.where(covered, wq, 0.0)
+    wq = np.where(covered, (1 - t) * wseg[s] + t * wseg[np.minimum(s + 1, len(wseg) - 1)], 0.0)
     w = np.asarray(p.w, float)
-    total = w + wq
-    p.pts = (np.asarray(p.pts, float) * w[:, None] + closest * wq[:, None]) / total[:, None]
+    total = w.copy()
+    total[near] += wq
+    pts[near] = (pts[near] * w[near, None] + closest * wq[:, None]) / total[near, None]
+    p.pts = pts
     p.sig = np.sqrt(1.0 / total)
     p.w = total
 
