@@ -132,9 +132,8 @@ def info_dict(db) -> dict:
     lo, hi = model.volume_bounds if len(model) and _parallel(db) else (None, None)
     # JSON has no infinity: an unbounded side (a plane never seen) is null
     lo, hi = (None if v is None or not math.isfinite(v) else v for v in (lo, hi))
-    area = db.surface_area()
-    if area is None and _parallel(db) and db.view_count:
-        area = model.surface_area
+    # the mesh's area once complete (computed here, not at every add), a low estimate before
+    area = model.surface_area if _parallel(db) and db.view_count else None
     return {"format": "crossview-info", "version": INFO_VERSION, "model": str(db.path),
             "views": db.view_count, "planes": len(model), "curves": curves, "closed_curves": closed,
             "closed_planes": model.closed_planes, "gaps": len(model.gaps()), "completeness": model.completeness,
@@ -212,8 +211,9 @@ def contours_dict(db) -> dict:
 
 
 def run_export(args) -> int:
-    from ..errors import InputError
     from .._files import atomic_write as _atomic_write
+    from .._files import write_trimesh
+    from ..errors import InputError
 
     if not (args.contours or args.mesh or args.points):
         raise InputError("export: give at least one of --contours, --mesh, --points")
@@ -223,19 +223,13 @@ def run_export(args) -> int:
             text = json.dumps(contours_dict(db))
             _atomic_write(Path(args.contours), lambda fh: fh.write(text.encode()))
         if args.mesh:
-            ext = Path(args.mesh).suffix.lower()
-            if ext not in (".stl", ".ply", ".obj"):
-                raise InputError(f"--mesh {args.mesh}: file type {ext!r} is not one of .stl, .ply, .obj")
-            data = model.to_mesh().export(file_type=ext[1:])
-            _atomic_write(Path(args.mesh), lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))
+            write_trimesh(model.to_mesh(), args.mesh)
         if args.points:
             import numpy as np
             import trimesh
 
             pts = [c.points for k in range(len(model)) for c in model[k]]
-            cloud = trimesh.PointCloud(np.vstack(pts) if pts else np.zeros((0, 3)))
-            data = cloud.export(file_type="ply")
-            _atomic_write(Path(args.points), lambda fh: fh.write(data))
+            write_trimesh(trimesh.PointCloud(np.vstack(pts) if pts else np.zeros((0, 3))), args.points, "ply")
     return 0
 
 

@@ -13,7 +13,7 @@ EXAMPLE = """example:
       simulates the seed example's three views and fuses them view by view; writes
       out/view1-intensity.png, out/model-after-view1.png, ..., out/model.stl and out/report.json"""
 
-MESH_TYPES = (".stl", ".ply", ".obj")
+from .._files import MESH_TYPES
 
 
 def register(sub) -> None:
@@ -57,6 +57,7 @@ def run(args) -> int:
     from ..display import intensity_image, model_picture, save_png
     from ..model import CrossSectionModel
     from .._files import atomic_write as _atomic_write
+    from .._files import write_trimesh
     from ..sections import parse_planes
     from .simulate import prepare_output_dir
 
@@ -93,8 +94,7 @@ def run(args) -> int:
         t1 = time.perf_counter()
         mesh = model.to_mesh()
         path = out / f"model{args.mesh}"
-        data = mesh.export(file_type=args.mesh[1:])
-        _atomic_write(path, lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))
+        write_trimesh(mesh, path)
         report.update(mesh=str(path), mesh_watertight=bool(mesh.is_watertight), mesh_volume=float(mesh.volume),
                       mesh_s=time.perf_counter() - t1, surface_area=float(mesh.area))
     if scene is not None and hasattr(planes, "heights"):

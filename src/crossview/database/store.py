@@ -54,8 +54,7 @@ CREATE TABLE snapshots (
     completeness REAL NOT NULL,
     closed_planes INTEGER NOT NULL,
     gaps INTEGER NOT NULL,
-    volume REAL,
-    surface_area REAL
+    volume REAL
 );
 """
 
@@ -252,7 +251,6 @@ class ModelDatabase:
         src_hash = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source is not None else None
         sec_blob = _npz(_sections_arrays(sections))
         state_blob = _npz(model.state())
-        area = float(model.to_mesh().area) if model.complete else None
         conn = self._conn
         try:
             conn.execute("BEGIN IMMEDIATE")
@@ -268,9 +266,9 @@ class ModelDatabase:
             if fail_after == "view":
                 raise RuntimeError("test: failure after the view row")
             conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
-            conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?, ?)",
+            conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
                          (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
-                          model.volume, area))
+                          model.volume))
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
             if fail_after == "snapshot":
@@ -286,10 +284,6 @@ class ModelDatabase:
             self.units = view.units
             self.meta["units"] = view.units
         return summary
-
-    def surface_area(self) -> float | None:
-        row = self._conn.execute("SELECT surface_area FROM snapshots ORDER BY seq DESC LIMIT 1").fetchone()
-        return None if row is None else row[0]
 
     def truncated_copy(self, seq: int, path) -> "ModelDatabase":
         """A new file holding views 1..seq and the model after them (history restore)."""
