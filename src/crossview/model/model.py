@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import hashlib
 import math
+import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
 from ..rangeimage import RangeImage
 from ..sections import Curve, Sections, extract_sections
 from ..sections.planes import PlaneFamily
 from ..sections.extract import _as_family
-from .pieces import Piece, absorb_redundant, close_small_gaps, merge_curve
+from ._kernels import median, observation_weights
+from .pieces import Piece, _f64, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
@@ -85,6 +88,7 @@ class CrossSectionModel:
         self._seen: list[str] = []  # content hashes of the views fused, in order
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
+        self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
 
     # -- updating -----------------------------------------------------------
     @staticmethod
@@ -103,12 +107,22 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        key = self.view_hash(view)
-        if key in self._seen:
-            return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
         t0 = time.perf_counter()
         if sections is None:
-            sections = extract_sections(view, self.planes)
+            # hashing the ranges (hashlib frees the GIL) overlaps the extraction; a repeated view
+            # costs one wasted extraction, a new one nothing
+            hashed = {}
+            worker = threading.Thread(target=lambda: hashed.setdefault("key", self.view_hash(view)))
+            worker.start()
+            try:
+                sections = extract_sections(view, self.planes)
+            finally:
+                worker.join()
+            key = hashed["key"]
+        else:
+            key = self.view_hash(view)
+        if key in self._seen:
+            return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
         t1 = time.perf_counter()
         sigma_r = _range_sigma(view)
         gaps_before = len(self.gaps())
@@ -128,8 +142,9 @@ class CrossSectionModel:
                 new_len += grown
                 added += len(c)
             # Loops keep the vertices that matter to a quarter of their position sigma.
-            self._pieces[k] = [p.compact(0.25 * float(np.median(p.sig)))
+            self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig))))
                                for p in absorb_redundant(close_small_gaps(pieces))]
+            self._gaps.pop(k, None)
         self._seen.append(key)
         self.views.append(view.name)
         self._mesh = None
@@ -214,20 +229,22 @@ class CrossSectionModel:
         ks = range(len(self.planes)) if plane is None else [plane]
         out = []
         for k in ks:
-            opened = [p for p in self._pieces[k] if not p.closed]
-            if not opened:
-                continue
-            tails = np.array([p.pts[-1] for p in opened], float)
-            heads = np.array([p.pts[0] for p in opened], float)
-            cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
-            from scipy.optimize import linear_sum_assignment
-
-            rows, cols = linear_sum_assignment(cost)
-            pl = self.planes[k]
-            for a, b in zip(rows, cols):
-                out.append(Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
-                               (opened[a].tail or "missing", opened[b].head or "missing")))
+            if k not in self._gaps:
+                self._gaps[k] = self._plane_gaps(k)
+            out.extend(self._gaps[k])
         return out
+
+    def _plane_gaps(self, k: int) -> list[Gap]:
+        opened = [p for p in self._pieces[k] if not p.closed]
+        if not opened:
+            return []
+        tails = np.array([p.pts[-1] for p in opened], float)
+        heads = np.array([p.pts[0] for p in opened], float)
+        cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
+        rows, cols = linear_sum_assignment(cost)
+        pl = self.planes[k]
+        return [Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
+                    (opened[a].tail or "missing", opened[b].head or "missing")) for a, b in zip(rows, cols)]
 
     def plane_completeness(self, k: int) -> float:
         measured = sum(p.length for p in self._pieces[k])
@@ -361,32 +378,18 @@ def _range_sigma(view: RangeImage) -> float:
     n = view.noise
     if n is None:
         return 0.0
-    r = float(np.nanmedian(view.ranges)) if view.valid.any() else 0.0
+    # a typical range for the proportional term: every 7th row and column is plenty
+    sample = view.ranges[::7, ::7]
+    r = float(np.nanmedian(sample)) if np.isfinite(sample).any() else 0.0
     return float(n.sigma + n.sigma_proportional * r + n.quantization / math.sqrt(12.0))
 
 
 def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float) -> Piece:
     """A curve as a new piece with per-point footprint, position sigma and weight."""
-    q = c.points2d
-    fp = c.ranges * step
-    # In-plane angle between each point's beam and the contour normal: range errors move the
-    # point across the contour by sigma_r / cos(that angle).
-    beam = c.points - view.pose.translation
-    b2 = plane.to_2d(plane.origin + beam)  # in-plane components of the beam
-    b2 /= np.maximum(np.linalg.norm(b2, axis=1, keepdims=True), 1e-12)
-    t = np.gradient(q, axis=0) if len(q) > 2 else np.diff(q, axis=0).repeat(len(q), axis=0)[: len(q)]
-    nrm = np.column_stack([-t[:, 1], t[:, 0]])
-    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-    cos = np.clip(np.abs(np.einsum("ij,ij->i", b2, nrm)), 0.1, 1.0)
-    sig = np.sqrt((sigma_r / cos) ** 2 + (0.05 * fp) ** 2)
-    w = 1.0 / sig ** 2
-    # Ends are where errors live (grazing samples, mixed pixels): down-weight the last three points.
-    ramp = np.ones(len(q))
-    for i, f in enumerate((0.25, 0.5, 0.75)):
-        if i < len(q) // 2:
-            if c.end_reasons:
-                ramp[i] = min(ramp[i], f)
-                ramp[-1 - i] = min(ramp[-1 - i], f)
-    w = w * ramp
+    q = np.ascontiguousarray(c.points2d, np.float64)
+    # in-plane components of each point's beam
+    beam = (c.points - view.pose.translation) @ plane._uv.T
+    fp, sig, w = observation_weights(q, beam, np.ascontiguousarray(c.ranges, np.float64), float(step),
+                                     float(sigma_r), bool(c.end_reasons))
     head, tail = c.end_reasons if c.end_reasons else ("", "")
     return Piece(q, w, fp, sig, c.closed, head, tail)

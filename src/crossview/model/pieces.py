@@ -19,11 +19,12 @@ Merging a new observation (a curve from one view) into a plane:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
-from ..geometry.polyline import segment_distance
+from ._kernels import any_far, median, merge_core, polyline_length
 
 __all__ = ["Piece", "merge_curve", "close_small_gaps"]
 
@@ -62,13 +63,13 @@ class Piece:
         return self.pts.nbytes + self.w.nbytes + self.fp.nbytes + self.sig.nbytes
 
     def compact(self, tolerance: float = 0.0) -> "Piece":
-        """Store in float32/float16; a closed loop first drops vertices within ``tolerance``
-        of the polyline through the others (Douglas-Peucker)."""
+        """Store in float32/float16, first dropping vertices within ``tolerance`` of the polyline
+        through the others (Douglas-Peucker; an open piece keeps its end points as measured)."""
         pts, w, fp = self.pts, self.w, self.fp
         if pts.dtype == np.float32 and w.dtype == np.float32:
             return self  # untouched since it was last compacted
-        if self.closed and tolerance > 0 and len(pts) > 8:
-            keep = _simplify_closed(np.asarray(pts, float), tolerance)
+        if tolerance > 0 and len(pts) > (8 if self.closed else 3 * _END_KEEP):
+            keep = _simplify(pts, tolerance, self.closed)
             pts, w, fp, sig = pts[keep], w[keep], fp[keep], self.sig[keep]
         else:
             sig = self.sig
@@ -83,8 +84,7 @@ class Piece:
 
     @property
     def length(self) -> float:
-        q = np.vstack([self.pts, self.pts[:1]]) if self.closed else self.pts
-        return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+        return float(polyline_length(_f64(self.pts), self.closed))
 
     def copy(self) -> "Piece":
         return Piece(self.pts.copy(), self.w.copy(), self.fp.copy(), self.sig.copy(), self.closed, self.head,
@@ -96,6 +96,10 @@ class Piece:
                      self.head if a == 0 else "missing", self.tail if b == len(self) else "missing")
 
 
+def _f64(a):
+    return np.ascontiguousarray(a, np.float64)
+
+
 def _concat(parts, closed=False):
     parts = [p for p in parts if len(p)]
     head = parts[0].head
@@ -105,61 +109,6 @@ def _concat(parts, closed=False):
                  np.concatenate([np.asarray(p.fp, float) for p in parts]),
                  np.concatenate([np.asarray(p.sig, float) for p in parts]), closed,
                  head if not closed else "", tail if not closed else "")
-
-
-def _tangents(pts, closed):
-    n = len(pts)
-    if n < 2:
-        return np.zeros((n, 2))
-    if closed:
-        t = np.roll(pts, -1, axis=0) - np.roll(pts, 1, axis=0)
-    else:
-        t = np.empty_like(pts)
-        t[1:-1] = pts[2:] - pts[:-2]
-        t[0] = pts[1] - pts[0]
-        t[-1] = pts[-1] - pts[-2]
-    norm = np.linalg.norm(t, axis=1, keepdims=True)
-    return t / np.where(norm > 0, norm, 1.0)
-
-
-def _smooth_runs(flags: np.ndarray) -> np.ndarray:
-    """Flip runs shorter than _MIN_RUN that sit between two runs of the other kind."""
-    f = flags.copy()
-    n = len(f)
-    if n < 2 * _MIN_RUN:
-        return f
-    edges = np.flatnonzero(np.diff(f.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], edges, [n]])
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        if b - a < _MIN_RUN and a > 0 and b < n:
-            f[a:b] = not f[a]
-    return f
-
-
-def _project(points, poly):
-    """Closest points on polyline ``poly`` (M, 2) to ``points`` (P, 2).
-
-    Returns (closest (P, 2), segment index (P,), parameter t (P,), distance (P,)).
-    The nearest vertex (a KD-tree) picks the two candidate segments around it.
-    """
-    m = len(poly)
-    _, v = cKDTree(poly).query(points)
-    s0 = np.clip(v - 1, 0, m - 2)
-    s1 = np.clip(v, 0, m - 2)
-    out = []
-    for s in (s0, s1):
-        a = poly[s]
-        ab = poly[s + 1] - a
-        L2 = np.einsum("ij,ij->i", ab, ab)
-        t = np.clip(np.einsum("ij,ij->i", points - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
-        c = a + t[:, None] * ab
-        out.append((c, s, t, np.linalg.norm(points - c, axis=1)))
-    pick = out[1][3] < out[0][3]
-    closest = np.where(pick[:, None], out[1][0], out[0][0])
-    seg = np.where(pick, out[1][1], out[0][1])
-    t = np.where(pick, out[1][2], out[0][2])
-    d = np.where(pick, out[1][3], out[0][3])
-    return closest, seg, t, d
 
 
 def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
@@ -175,57 +124,20 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     open_or_closed = [p for p in pieces if len(p) >= 2]
     if not open_or_closed:
         return [new], new.length
-    # Nearest existing point for every new point, over all pieces of the plane.
-    all_pts = np.vstack([p.pts for p in open_or_closed])
-    owner = np.concatenate([np.full(len(p), k) for k, p in enumerate(open_or_closed)])
-    local = np.concatenate([np.arange(len(p)) for p in open_or_closed])
-    _, nearest = cKDTree(all_pts).query(new.pts)
-    piece_of = owner[nearest]
-    index_of = local[nearest]
-    t_new = _tangents(new.pts, False)
-    t_all = np.vstack([_tangents(p.pts, p.closed) for p in open_or_closed])
-    # Each vertex's neighbours along its own piece (global indices; ends point to themselves).
-    starts = np.cumsum([0] + [len(p) for p in open_or_closed])
-    prev = np.arange(len(all_pts)) - 1
-    nxt = np.arange(len(all_pts)) + 1
+    # The pieces as one float64 array each; the fold updates them in place.
+    starts = np.zeros(len(open_or_closed) + 1, np.int64)
+    np.cumsum([len(p) for p in open_or_closed], out=starts[1:])
+    P = np.concatenate([p.pts for p in open_or_closed]).astype(np.float64)
+    Pw = np.concatenate([p.w for p in open_or_closed]).astype(np.float64)
+    Pfp = np.concatenate([p.fp for p in open_or_closed]).astype(np.float64)
+    Psig = np.concatenate([p.sig for p in open_or_closed]).astype(np.float64)
+    closed = np.array([p.closed for p in open_or_closed])
+    runs, index_of = merge_core(_f64(new.pts), _f64(new.w), _f64(new.fp), _f64(new.sig), P, Pw, Pfp, Psig,
+                                starts, closed, _SAME_WAY, _MIN_RUN, _END_SLACK)
     for k, p in enumerate(open_or_closed):
         a, b = starts[k], starts[k + 1]
-        prev[a] = b - 1 if p.closed else a
-        nxt[b - 1] = a if p.closed else b - 1
-    g = nearest
-    dist = np.minimum(segment_distance(new.pts, all_pts[prev[g]], all_pts[g]),
-                      segment_distance(new.pts, all_pts[g], all_pts[nxt[g]]))
-    sig_all = np.concatenate([p.sig for p in open_or_closed])
-    fp_all = np.concatenate([p.fp for p in open_or_closed])
-    tol = 3.0 * np.hypot(new.sig, sig_all[g]) + new.fp + fp_all[g]
-    # Tangents of a fragment of a few points say little: there, nearness alone decides.
-    same_way = (np.einsum("ij,ij->i", t_new, t_all[g]) > _SAME_WAY) | (len(new) < 5)
-    overlap = _smooth_runs((dist <= tol) & same_way)
-    # A run of overlap must stay with one piece: split runs where the nearest piece changes.
-    runs = []  # (is_overlap, piece index or -1, i0, i1)
-    i = 0
+        p.pts, p.w, p.sig = P[a:b], Pw[a:b], Psig[a:b]
     n = len(new)
-    while i < n:
-        j = i
-        if overlap[i]:
-            k = piece_of[i]
-            j += 1
-            # stay with one piece; cut where the curve passes from its tail onto its own head
-            size = len(open_or_closed[k])
-            while j < n and overlap[j] and piece_of[j] == k and not (
-                    not open_or_closed[k].closed and size > 8 * _END_SLACK
-                    and index_of[j - 1] >= size - 1 - _END_SLACK and index_of[j] <= _END_SLACK):
-                j += 1
-            runs.append((True, int(k), i, j))
-        else:
-            while j < n and not overlap[j]:
-                j += 1
-            runs.append((False, -1, i, j))
-        i = j
-    # Fold the overlapping observations into the existing points.
-    for is_ov, k, i0, i1 in runs:
-        if is_ov and i1 - i0 >= 2:
-            _fold(open_or_closed[k], new, i0, i1)
     # Connect: walk the runs; free runs extend, join or stand alone. Whether an overlap
     # reaches a piece's head or tail is judged on the pieces as they were before this merge.
     result = list(open_or_closed)
@@ -236,7 +148,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     new_length = 0.0
     chain = None  # the piece the walk is extending, after an overlap that reached its tail
     pending_head = None  # a free run before the first overlap
-    for is_ov, k, i0, i1 in runs:
+    for is_ov, k, i0, i1 in runs.tolist():
         if not is_ov:
             free = new.sub(max(i0 - 1, 0), min(i1 + 1, n))
             free.head = "missing" if i0 > 0 else new.head
@@ -300,60 +212,42 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     return [p for p, a in zip(result, alive) if a and len(p) >= 2], new_length
 
 
-def _fold(p: Piece, new: Piece, i0: int, i1: int) -> None:
-    """Weighted average of piece p's points with the new observation's stretch i0..i1."""
-    seg = new.pts[max(i0 - 1, 0):min(i1 + 1, len(new))]
-    wseg = new.w[max(i0 - 1, 0):min(i1 + 1, len(new))]
-    if len(seg) < 2:
-        return
-    pts = np.array(p.pts, float)  # a private copy: piece arrays may be views shared with others
-    sig = np.asarray(p.sig, float)
-    fp = np.asarray(p.fp, float)
-    tol = 3.0 * np.hypot(sig, np.median(new.sig)) + fp + np.median(new.fp)
-    # Only points within their tolerance of the stretch's bounding box can be covered by it.
-    lo, hi = seg.min(axis=0), seg.max(axis=0)
-    near = np.all((pts >= lo - tol[:, None]) & (pts <= hi + tol[:, None]), axis=1)
-    if not near.any():
-        return
-    closest, s, t, d = _project(pts[near], seg)
-    covered = (d <= tol[near]) & ~(((s == 0) & (t == 0)) | ((s == len(seg) - 2) & (t == 1)))
-    if not covered.any():
-        return
-    wq = np.where(covered, (1 - t) * wseg[s] + t * wseg[np.minimum(s + 1, len(wseg) - 1)], 0.0)
-    w = np.asarray(p.w, float)
-    total = w.copy()
-    total[near] += wq
-    pts[near] = (pts[near] * w[near, None] + closest * wq[:, None]) / total[near, None]
-    p.pts = pts
-    p.sig = np.sqrt(1.0 / total)
-    p.w = total
+#: Points at each end of an open piece kept as measured (the merge judges ends by point counts).
+_END_KEEP = 4 * _END_SLACK
 
 
-def _simplify_closed(pts: np.ndarray, tol: float) -> np.ndarray:
-    """Indices of a closed polyline's vertices kept by Douglas-Peucker at ``tol``."""
-    return np.flatnonzero(_dp_closed(np.ascontiguousarray(pts, np.float64), float(tol)))
+def _simplify(pts: np.ndarray, tol: float, closed: bool) -> np.ndarray:
+    """Indices of a polyline's vertices kept by Douglas-Peucker at ``tol`` (an open one keeps
+    its first and last _END_KEEP points)."""
+    return np.flatnonzero(_dp(np.ascontiguousarray(pts, np.float64), float(tol), closed, _END_KEEP))
 
 
 @njit(cache=True)
-def _dp_closed(pts, tol):
+def _dp(pts, tol, closed, end_keep):
     n = pts.shape[0]
     keep = np.zeros(n, np.bool_)
-    # split the loop at vertex 0 and the vertex farthest from it; simplify each half
-    far = 0
-    best = -1.0
-    for i in range(n):
-        d = (pts[i, 0] - pts[0, 0]) ** 2 + (pts[i, 1] - pts[0, 1]) ** 2
-        if d > best:
-            best = d
-            far = i
-    keep[0] = True
-    keep[far] = True
     stack = np.empty((2 * n + 4, 2), np.int64)
     top = 0
-    stack[top, 0], stack[top, 1] = 0, far
-    top += 1
-    stack[top, 0], stack[top, 1] = far, n
-    top += 1
+    if closed:
+        # split the loop at vertex 0 and the vertex farthest from it; simplify each half
+        far = 0
+        best = -1.0
+        for i in range(n):
+            d = (pts[i, 0] - pts[0, 0]) ** 2 + (pts[i, 1] - pts[0, 1]) ** 2
+            if d > best:
+                best = d
+                far = i
+        keep[0] = True
+        keep[far] = True
+        stack[top, 0], stack[top, 1] = 0, far
+        top += 1
+        stack[top, 0], stack[top, 1] = far, n
+        top += 1
+    else:
+        keep[:end_keep] = True
+        keep[n - end_keep:] = True
+        stack[top, 0], stack[top, 1] = end_keep - 1, n - end_keep
+        top += 1
     while top > 0:
         top -= 1
         a, b = stack[top, 0], stack[top, 1]
@@ -397,11 +291,13 @@ def absorb_redundant(pieces: list) -> list:
         if not others:
             a += 1
             continue
-        # cheap test first: a piece far (beyond any tolerance plus a segment) from the others is not redundant
-        pts = np.vstack([q.pts for q in others]).astype(float)
-        reach = max(float(np.max(3.0 * np.asarray(q.sig, float) + 2.0 * np.asarray(q.fp, float))) for q in others)
-        seg = max(float(np.max(np.linalg.norm(np.diff(np.asarray(q.pts, float), axis=0), axis=1))) for q in others)
-        if cKDTree(pts).query(np.asarray(p.pts, float))[0].max() > 3.0 * np.max(p.sig) + 2.0 * np.max(p.fp) + reach + seg:
+        # cheap test first: a piece with a point beyond any tolerance of the others is not redundant
+        reach = max(3.0 * float(q.sig.max()) + 2.0 * float(q.fp.max()) for q in others)
+        starts = np.zeros(len(others) + 1, np.int64)
+        np.cumsum([len(q) for q in others], out=starts[1:])
+        if any_far(_f64(p.pts), np.concatenate([q.pts for q in others]).astype(np.float64), starts,
+                   np.array([q.closed for q in others]),
+                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach):
             a += 1
             continue
         merged, grown = merge_curve([q.copy() for q in others], p)
@@ -419,19 +315,25 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
     changed = True
     while changed:
         changed = False
+        # (head x, head y, head fp, head sig, tail x, tail y, tail fp, tail sig) as floats: scalar work
+        ends = [None if p.closed or len(p) < 2 else
+                tuple(float(v) for v in (*p.pts[0], p.fp[0], p.sig[0], *p.pts[-1], p.fp[-1], p.sig[-1]))
+                for p in out]
         for a, p in enumerate(out):
-            if p.closed or len(p) < 3:
+            e = ends[a]
+            if e is None or len(p) < 3:
                 continue
-            tol = tol_scale * (p.fp[-1] + p.fp[0]) + 3 * np.hypot(p.sig[-1], p.sig[0])
-            if np.linalg.norm(p.pts[-1] - p.pts[0]) <= tol and p.length > 4 * tol:
+            tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
+            if math.hypot(e[4] - e[0], e[5] - e[1]) <= tol and p.length > 4 * tol:
                 out[a] = Piece(p.pts, p.w, p.fp, p.sig, True, "", "")
                 changed = True
                 break
             for b, q in enumerate(out):
-                if b == a or q.closed or len(q) < 2:
+                f = ends[b]
+                if b == a or f is None:
                     continue
-                tol = tol_scale * (p.fp[-1] + q.fp[0]) + 3 * np.hypot(p.sig[-1], q.sig[0])
-                if np.linalg.norm(p.pts[-1] - q.pts[0]) <= tol:
+                tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
+                if math.hypot(e[4] - f[0], e[5] - f[1]) <= tol:
                     out[a] = _concat([p, q])
                     del out[b]
                     changed = True
