@@ -110,7 +110,7 @@ def _seg_project(px, py, ax, ay, bx, by):
     return t, np.sqrt(cx * cx + cy * cy)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def merge_core(npts, nw, nfp, nsig, P, Pw, Pfp, Psig, starts, closed, same_way, min_run, end_slack):
     """Classify a new observation against a plane's pieces and fold its overlaps in.
 
@@ -314,14 +314,18 @@ def polyline_length(pts, closed):
     return total
 
 
-@njit(cache=True)
-def any_far(pts, P, starts, closed, thresh):
-    """Whether any of ``pts`` lies farther than ``thresh`` from every segment of the pieces.
+@njit(cache=True, nogil=True)
+def any_far(pts, P, starts, closed, thresh, same_way):
+    """Whether any of ``pts`` (an ordered polyline) lies farther than ``thresh`` from every
+    segment of the pieces, or (with ``same_way`` > -1 and at least 5 points) nearest to a
+    segment running another way (cosine of the angle between their directions, over +-3
+    points, at most ``same_way``).
 
     A point's distance to the segment followed from its predecessor's bounds its true
     distance from above: only points that look far are measured against every segment.
     """
     m = P.shape[0]
+    n = pts.shape[0]
     nxt = np.arange(1, m + 1)
     prev = np.arange(-1, m - 1)
     for k in range(closed.shape[0]):
@@ -330,16 +334,27 @@ def any_far(pts, P, starts, closed, thresh):
         prev[a] = b - 1 if closed[k] else a
     box = _chunk_boxes(P, nxt)
     g = -1
-    for i in range(pts.shape[0]):
+    for i in range(n):
         x = pts[i, 0]
         y = pts[i, 1]
+        d = np.inf
         if g >= 0:
             g, t, d, inside = _track(x, y, P, nxt, prev, g, 8)
-            if d <= thresh:
-                continue
-        g, t, d = _nearest_segment(x, y, P, nxt, box, 0, m, -1, 0.0, np.inf)
-        if g < 0 or d > thresh:
-            return True
+        if d > thresh:
+            g, t, d = _nearest_segment(x, y, P, nxt, box, 0, m, -1, 0.0, np.inf)
+            if g < 0 or d > thresh:
+                return True
+        if same_way > -1.0 and n >= 5:  # a few points' tangents say little: nearness decides
+            ia = max(i - 3, 0)  # a wide window: fragments are noisy
+            ib = min(i + 3, n - 1)
+            tx = pts[ib, 0] - pts[ia, 0]
+            ty = pts[ib, 1] - pts[ia, 1]
+            j = nxt[g]
+            ux = P[j, 0] - P[g, 0]
+            uy = P[j, 1] - P[g, 1]
+            nt = np.sqrt(tx * tx + ty * ty) * np.sqrt(ux * ux + uy * uy)
+            if nt > 0 and tx * ux + ty * uy <= same_way * nt:
+                return True
     return False
 
 
@@ -348,7 +363,7 @@ def median(a):
     return np.median(a)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def observation_weights(q, beam, ranges, step, sigma_r, has_ends):
     """Footprint, position sigma and weight of each point of a new curve.
 

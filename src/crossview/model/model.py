@@ -17,9 +17,13 @@ from ..sections import Curve, Sections, extract_sections
 from ..sections.planes import PlaneFamily
 from ..sections.extract import _as_family
 from ._kernels import median, observation_weights
-from .pieces import Piece, _f64, absorb_redundant, close_small_gaps, merge_curve
+from .carving import FreeSpaceMap, maps_from_state, maps_state
+from .pieces import Piece, _f64, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
+
+#: An open piece is dropped when at least this fraction of its points was seen through.
+CARVE_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,7 @@ class CrossSectionModel:
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
+        self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
 
     # -- updating -----------------------------------------------------------
     @staticmethod
@@ -126,15 +131,12 @@ class CrossSectionModel:
         t1 = time.perf_counter()
         sigma_r = _range_sigma(view)
         gaps_before = len(self.gaps())
-        added = 0
-        new_len = 0.0
         step = view.device.angular_step()
-        for k in range(len(self.planes)):
-            curves = sections[k]
-            if not curves:
-                continue
+
+        def fuse_plane(k):
             pieces = self._pieces[k]
-            for c in curves:
+            added, new_len = 0, 0.0
+            for c in sections[k]:
                 if len(c) < 2:
                     continue
                 new = _observation(c, self.planes[k], view, step, sigma_r)
@@ -142,9 +144,18 @@ class CrossSectionModel:
                 new_len += grown
                 added += len(c)
             # Loops keep the vertices that matter to a quarter of their position sigma.
-            self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig))))
-                               for p in absorb_redundant(close_small_gaps(pieces))]
+            pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
+            self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig)))) for p in pieces]
             self._gaps.pop(k, None)
+            return added, new_len
+
+        results = [fuse_plane(k) for k in range(len(self.planes)) if sections[k]]
+        free = FreeSpaceMap.from_view(view)
+        if free is not None:
+            self._free.append(free)
+        self._carve()
+        added = sum(a for a, _ in results)
+        new_len = sum(g for _, g in results)
         self._seen.append(key)
         self.views.append(view.name)
         self._mesh = None
@@ -179,6 +190,7 @@ class CrossSectionModel:
             "seen": np.array(self._seen, dtype=str),
             "names": np.array(self.views, dtype=str),
             "units": np.array(self.units or ""),
+            **maps_state(self._free),
         }
 
     @classmethod
@@ -197,7 +209,40 @@ class CrossSectionModel:
                                           bool(state["closed"][i]), head, tail))
         model._seen = [str(x) for x in state["seen"]]
         model.views = [str(x) for x in state["names"]]
+        model._free = maps_from_state(state)
+        model._gaps.clear()
         return model
+
+    def _carve(self) -> int:
+        """Drop open pieces that some view saw through (most of their points lie more than their
+        tolerance in front of a surface another view measured along the same beam).
+
+        Closed loops are kept: every view agreed with them. Returns how many pieces were dropped.
+        """
+        if not self._free:
+            return 0
+        dropped = 0
+        for k, pieces in enumerate(self._pieces):
+            opened = [p for p in pieces if not p.closed]
+            if not opened:
+                continue
+            plane = self.planes[k]
+            keep = []
+            for p in pieces:
+                if not p.closed:
+                    pts = plane.to_3d(np.asarray(p.pts, float))
+                    tol = 3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float)
+                    seen = np.zeros(len(pts), bool)
+                    for fmap in self._free:
+                        seen |= fmap.seen_through(pts, tol)
+                    if seen.mean() >= CARVE_FRACTION:
+                        dropped += 1
+                        continue
+                keep.append(p)
+            if len(keep) != len(pieces):
+                self._pieces[k] = keep
+                self._gaps.pop(k, None)
+        return dropped
 
     # -- access ---------------------------------------------------------------
     def __len__(self) -> int:
@@ -220,8 +265,9 @@ class CrossSectionModel:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of geometry held: points (float32), weights (float32) and footprints (float16)."""
-        return sum(p.nbytes for ps in self._pieces for p in ps)
+        """Bytes held: contour points (float32), weights (float32), footprints and sigmas (float16),
+        and each view's free-space map (16 bits per bin)."""
+        return sum(p.nbytes for ps in self._pieces for p in ps) + sum(m.nbytes for m in self._free)
 
     # -- gaps and completeness --------------------------------------------------
     def gaps(self, plane: int | None = None) -> list[Gap]:

@@ -26,7 +26,7 @@ from numba import njit
 
 from ._kernels import any_far, median, merge_core, polyline_length
 
-__all__ = ["Piece", "merge_curve", "close_small_gaps"]
+__all__ = ["Piece", "merge_curve", "close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
 
 #: Tangents of two observations of the same stretch agree at least this well (cosine).
 _SAME_WAY = 0.3
@@ -222,7 +222,7 @@ def _simplify(pts: np.ndarray, tol: float, closed: bool) -> np.ndarray:
     return np.flatnonzero(_dp(np.ascontiguousarray(pts, np.float64), float(tol), closed, _END_KEEP))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dp(pts, tol, closed, end_keep):
     n = pts.shape[0]
     keep = np.zeros(n, np.bool_)
@@ -297,7 +297,7 @@ def absorb_redundant(pieces: list) -> list:
         np.cumsum([len(q) for q in others], out=starts[1:])
         if any_far(_f64(p.pts), np.concatenate([q.pts for q in others]).astype(np.float64), starts,
                    np.array([q.closed for q in others]),
-                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach):
+                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach, -2.0):
             a += 1
             continue
         merged, grown = merge_curve([q.copy() for q in others], p)
@@ -340,4 +340,35 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                     break
             if changed:
                 break
+    return out
+
+
+#: How many joint tolerances from a closed loop a parallel open fragment may run and still be
+#: taken as a duplicate of it (misregistered views of one stretch of surface).
+ALONGSIDE = 4.0
+
+
+def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE) -> list:
+    """Drop open pieces that run alongside a closed loop of the plane, the same way, within
+    ``scale`` joint tolerances everywhere.
+
+    A loop closed by several views is their consensus; a fragment running parallel to it a
+    little beyond the merge tolerance is one view's misregistered (or mixed-pixel) copy of the
+    same stretch. Fragments running the other way (the far face of a thin wall) are kept.
+    """
+    loops = [q for q in pieces if q.closed and len(q) >= 3]
+    if not loops or all(p.closed for p in pieces):
+        return pieces
+    starts = np.zeros(len(loops) + 1, np.int64)
+    np.cumsum([len(q) for q in loops], out=starts[1:])
+    P = np.concatenate([q.pts for q in loops]).astype(np.float64)
+    flags = np.ones(len(loops), bool)
+    reach = max(3.0 * float(q.sig.max()) + float(q.fp.max()) for q in loops)
+    out = []
+    for p in pieces:
+        if not p.closed and len(p) >= 2:
+            tol = scale * (3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach)
+            if not any_far(_f64(p.pts), P, starts, flags, tol, _SAME_WAY):
+                continue
+        out.append(p)
     return out

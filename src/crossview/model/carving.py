@@ -1,0 +1,141 @@
+"""Free-space evidence: where a view's beams passed through, nothing can be.
+
+A view that measured a surface at range r along a beam saw empty space along
+that beam up to r. A contour fragment that another view's beams went through
+is not on the object (mixed pixels at silhouettes, stray returns, a badly
+registered scan): the model drops it (:meth:`CrossSectionModel.update`).
+
+Each fused view leaves a small :class:`FreeSpaceMap`: its ranges binned by beam
+direction on a gnomonic grid about the view's mean direction (the same for any
+device, grids of real scanners included), conservative at every step (the
+nearest range per bin, then the nearest of each 3 x 3 bins, rounded towards the
+sensor), 16 bits per bin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..rangeimage import RangeImage
+
+__all__ = ["FreeSpaceMap"]
+
+#: Bins per axis at most (and at most half the view's pixels per axis).
+MAX_BINS = 256
+#: Views whose beams spread wider than this from their mean direction leave no map (cosine).
+MIN_COS = 0.2
+_NONE = np.uint16(65535)
+
+
+@dataclass(frozen=True, eq=False)
+class FreeSpaceMap:
+    """The free space one view saw, as nearest ranges binned by beam direction.
+
+    Attributes
+    ----------
+    origin : (3,) float64, model units
+        The beams' origin (the sensor) in the modeling frame.
+    axes : (3, 3) float64
+        Rows e1, e2, a: the map's frame (a = the view's mean beam direction).
+    lo, step : (2,) float64
+        Gnomonic coordinates (d.e1 / d.a, d.e2 / d.a) of bin (0, 0)'s corner, and bin size.
+    r0, scale : float
+        Stored range = r0 + q * scale (model units); q = 65535 where the view gave no evidence.
+    q : (nu, nv) uint16
+    """
+
+    origin: np.ndarray
+    axes: np.ndarray
+    lo: np.ndarray
+    step: np.ndarray
+    r0: float
+    scale: float
+    q: np.ndarray
+
+    @property
+    def nbytes(self) -> int:
+        return self.q.nbytes + 8 * 18
+
+    @classmethod
+    def from_view(cls, view: RangeImage) -> "FreeSpaceMap | None":
+        """The map of one view, or None when its beams spread too wide for one gnomonic grid."""
+        R = view.pose.rotation
+        ranges = np.asarray(view.ranges, np.float64)
+        ok = np.isfinite(ranges)
+        if ok.sum() < 16:
+            return None
+        d = view.device.directions()[ok] @ R.T  # world-frame unit beams of the valid pixels
+        r = ranges[ok]
+        a = d.mean(axis=0)
+        a /= np.linalg.norm(a)
+        da = d @ a
+        if da.min() < MIN_COS:
+            return None
+        e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        g = np.column_stack([d @ e1, d @ e2]) / da[:, None]
+        lo = g.min(axis=0)
+        hi = g.max(axis=0)
+        # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)
+        px = max(view.device.angular_step(), 1e-9)
+        n = np.clip(np.ceil((hi - lo) / (2.0 * px)), 8, MAX_BINS).astype(np.int64)
+        step = np.maximum((hi - lo) / n, 1e-12)
+        idx = np.minimum(((g - lo) / step).astype(np.int64), n - 1)
+        near = np.full(tuple(n), np.inf)
+        np.minimum.at(near, (idx[:, 0], idx[:, 1]), r)
+        empty = ~np.isfinite(near)
+        # a bin's neighbours may hold a nearer surface (a depth edge within the bin's reach)
+        near = ndimage.minimum_filter(near, size=3, mode="nearest")
+        r0 = float(r.min())
+        scale = max((float(r.max()) - r0) / 65534.0, 1e-12)
+        q = np.floor((near - r0) / scale)  # rounded towards the sensor: never claims more free space
+        q = np.where(empty | ~np.isfinite(q), _NONE, np.clip(q, 0, 65534)).astype(np.uint16)
+        return cls(np.asarray(view.pose.translation, float).copy(), np.vstack([e1, e2, a]), lo, step, r0, scale,
+                   q)
+
+    def seen_through(self, points: np.ndarray, tolerance) -> np.ndarray:
+        """Which ``points`` (N, 3) lie more than ``tolerance`` (model units) in front of the
+        surface this view saw along their beam: (N,) bool, False where it holds no evidence."""
+        d = np.asarray(points, float) - self.origin
+        loc = d @ self.axes.T
+        r = np.linalg.norm(d, axis=1)
+        out = np.zeros(len(d), bool)
+        front = loc[:, 2] > MIN_COS * r
+        if not front.any():
+            return out
+        g = loc[front, :2] / loc[front, 2:3]
+        idx = np.floor((g - self.lo) / self.step).astype(np.int64)
+        nu, nv = self.q.shape
+        inside = (idx[:, 0] >= 0) & (idx[:, 0] < nu) & (idx[:, 1] >= 0) & (idx[:, 1] < nv)
+        q = np.full(len(g), _NONE)
+        q[inside] = self.q[idx[inside, 0], idx[inside, 1]]
+        surface = np.where(q == _NONE, -np.inf, self.r0 + q.astype(np.float64) * self.scale)
+        tol = np.broadcast_to(np.asarray(tolerance, float), (len(d),))[front]
+        out[front] = r[front] < surface - tol
+        return out
+
+
+def maps_state(maps: list) -> dict:
+    """Plain arrays for :meth:`CrossSectionModel.state` (keys free_meta, free_shape, free_q)."""
+    meta = np.array([np.concatenate([m.origin, m.axes.ravel(), m.lo, m.step, [m.r0, m.scale]]) for m in maps],
+                    np.float64).reshape(-1, 18)
+    shape = np.array([m.q.shape for m in maps], np.int64).reshape(-1, 2)
+    q = np.concatenate([m.q.ravel() for m in maps]) if maps else np.zeros(0, np.uint16)
+    return {"free_meta": meta, "free_shape": shape, "free_q": q.astype(np.uint16)}
+
+
+def maps_from_state(state) -> list:
+    if "free_meta" not in state:
+        return []  # a state from before free-space maps: no evidence
+    out = []
+    at = 0
+    for row, (nu, nv) in zip(np.asarray(state["free_meta"]), np.asarray(state["free_shape"])):
+        q = np.asarray(state["free_q"][at:at + nu * nv], np.uint16).reshape(nu, nv)
+        at += nu * nv
+        out.append(FreeSpaceMap(row[:3].copy(), row[3:12].reshape(3, 3).copy(), row[12:14].copy(),
+                                row[14:16].copy(), float(row[16]), float(row[17]), q))
+    return out
