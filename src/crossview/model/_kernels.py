@@ -317,7 +317,7 @@ def polyline_length(pts, closed):
 @njit(cache=True, nogil=True)
 def any_far(pts, P, starts, closed, thresh, same_way):
     """Whether any of ``pts`` (an ordered polyline) lies farther than ``thresh`` from every
-    segment of the pieces, or (with ``same_way`` > -1 and at least 5 points) nearest to a
+    segment of the pieces, or (with ``same_way`` > -1 and at least 8 points) nearest to a
     segment running another way (cosine of the angle between their directions, over +-3
     points, at most ``same_way``).
 
@@ -344,7 +344,7 @@ def any_far(pts, P, starts, closed, thresh, same_way):
             g, t, d = _nearest_segment(x, y, P, nxt, box, 0, m, -1, 0.0, np.inf)
             if g < 0 or d > thresh:
                 return True
-        if same_way > -1.0 and n >= 5:  # a few points' tangents say little: nearness decides
+        if same_way > -1.0 and n >= 8:  # a few points' tangents say little: nearness decides
             ia = max(i - 3, 0)  # a wide window: fragments are noisy
             ib = min(i + 3, n - 1)
             tx = pts[ib, 0] - pts[ia, 0]

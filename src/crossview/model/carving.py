@@ -8,8 +8,8 @@ registered scan): the model drops it (:meth:`CrossSectionModel.update`).
 Each fused view leaves a small :class:`FreeSpaceMap`: its ranges binned by beam
 direction on a gnomonic grid about the view's mean direction (the same for any
 device, grids of real scanners included), conservative at every step (the
-nearest range per bin, then the nearest of each 3 x 3 bins, rounded towards the
-sensor), 16 bits per bin.
+nearest range of each bin and its neighbours, rounded towards the sensor),
+16 bits per bin.
 """
 
 from __future__ import annotations
@@ -74,7 +74,8 @@ class FreeSpaceMap:
         da = d @ a
         if da.min() < MIN_COS:
             return None
-        e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        # the map's frame turns with the view (a rigid motion of view and points changes nothing)
+        e1 = next(x - (x @ a) * a for x in (R[:, 0], R[:, 1]) if np.linalg.norm(x - (x @ a) * a) > 0.1)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(a, e1)
         g = np.column_stack([d @ e1, d @ e2]) / da[:, None]
@@ -88,7 +89,9 @@ class FreeSpaceMap:
         near = np.full(tuple(n), np.inf)
         np.minimum.at(near, (idx[:, 0], idx[:, 1]), r)
         empty = ~np.isfinite(near)
-        # a bin's neighbours may hold a nearer surface (a depth edge within the bin's reach)
+        # The nearest of each bin and its neighbours: a contour point lies between two adjacent
+        # pixels, which may fall in neighbouring bins, and across a depth edge a nearer surface
+        # reaches into the bin between its samples. So no point is ever in front of its own view.
         near = ndimage.minimum_filter(near, size=3, mode="nearest")
         r0 = float(r.min())
         scale = max((float(r.max()) - r0) / 65534.0, 1e-12)

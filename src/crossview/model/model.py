@@ -22,8 +22,8 @@ from .pieces import Piece, _f64, absorb_alongside_loops, absorb_redundant, close
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
-#: An open piece is dropped when at least this fraction of its points was seen through.
-CARVE_FRACTION = 0.5
+#: Seen-through points are cut only in runs at least this long (single points may be noise).
+CARVE_RUN = 3
 
 
 @dataclass(frozen=True)
@@ -214,35 +214,42 @@ class CrossSectionModel:
         return model
 
     def _carve(self) -> int:
-        """Drop open pieces that some view saw through (most of their points lie more than their
-        tolerance in front of a surface another view measured along the same beam).
-
-        Closed loops are kept: every view agreed with them. Returns how many pieces were dropped.
+        """Cut out of every open piece the stretches some view saw through: at least CARVE_RUN
+        points in a row, each more than its tolerance in front of a surface another view measured
+        along the same beam. What is left of a piece stays, as open pieces. Closed loops are kept.
+        Returns the points removed.
         """
         if not self._free:
             return 0
-        dropped = 0
+        removed = 0
         for k, pieces in enumerate(self._pieces):
-            opened = [p for p in pieces if not p.closed]
-            if not opened:
+            if not pieces:
                 continue
             plane = self.planes[k]
-            keep = []
+            out = []
+            changed = False
             for p in pieces:
-                if not p.closed:
-                    pts = plane.to_3d(np.asarray(p.pts, float))
-                    tol = 3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float)
-                    seen = np.zeros(len(pts), bool)
-                    for fmap in self._free:
-                        seen |= fmap.seen_through(pts, tol)
-                    if seen.mean() >= CARVE_FRACTION:
-                        dropped += 1
-                        continue
-                keep.append(p)
-            if len(keep) != len(pieces):
-                self._pieces[k] = keep
+                if p.closed:  # a loop is the views' consensus: carving it would reopen the plane
+                    out.append(p)
+                    continue
+                pts = plane.to_3d(np.asarray(p.pts, float))
+                tol = 3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float)
+                seen = np.zeros(len(pts), bool)
+                for fmap in self._free:
+                    seen |= fmap.seen_through(pts, tol)
+                seen = _long_runs(seen, CARVE_RUN)
+                if not seen.any():
+                    out.append(p)
+                    continue
+                changed = True
+                removed += int(seen.sum())
+                out.extend(_split_unseen(p, seen))
+            if changed:
+                # what carving leaves beside a loop is absorbed like any fragment running alongside it
+                self._pieces[k] = [q.compact(0.25 * float(median(_f64(q.sig))))
+                                   for q in absorb_alongside_loops(close_small_gaps(out))]
                 self._gaps.pop(k, None)
-        return dropped
+        return removed
 
     # -- access ---------------------------------------------------------------
     def __len__(self) -> int:
@@ -439,3 +446,28 @@ def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float)
                                      float(sigma_r), bool(c.end_reasons))
     head, tail = c.end_reasons if c.end_reasons else ("", "")
     return Piece(q, w, fp, sig, c.closed, head, tail)
+
+
+def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
+    """``flags`` with runs of True shorter than ``n`` cleared."""
+    f = np.asarray(flags, bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], f.astype(np.int8), [0]])))
+    out = np.zeros_like(f)
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= n:
+            out[a:b] = True
+    return out
+
+
+def _split_unseen(p: Piece, seen: np.ndarray) -> list:
+    """The runs of open piece ``p`` outside ``seen``, as open pieces of CARVE_RUN points or more."""
+    keep = ~seen
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= CARVE_RUN:  # shorter remnants between carved stretches are noise as well
+            q = p.sub(int(a), int(b))
+            q.head = q.head or "missing"
+            q.tail = q.tail or "missing"
+            out.append(q)
+    return out

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 from ...errors import FileFormatError, InputError
@@ -56,7 +57,24 @@ def _header(path: Path, data: bytes):
     return fmt, elements, info, body_start
 
 
+@njit(cache=True)
+def _first_items(ints, count):
+    """Walk ``count`` lists (a length, then its items) in ``ints``: (first item of each or -1,
+    tokens used), or tokens used = -1 when they run out or a length is negative."""
+    first = np.full(count, -1, np.int64)
+    at = 0
+    n = ints.shape[0]
+    for i in range(count):
+        if at >= n or ints[at] < 0 or at + ints[at] >= n:
+            return first, -1
+        if ints[at] > 0:
+            first[i] = ints[at + 1]
+        at += 1 + ints[at]
+    return first, at
+
+
 def _parse_ascii(path, body: bytes, elements):
+    """Scalars as (count, props) float arrays; a list element as each list's first item (-1 if empty)."""
     tokens = body.split()
     pos = 0
     out = {}
@@ -69,6 +87,19 @@ def _parse_ascii(path, body: bytes, elements):
             out[el["name"]] = np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(props))
             pos += n
         elif len(props) == 1:  # one list per element (range_grid, faces)
+            # The rest as integers in one go when it is all integers (a range grid ends the file):
+            # int() per token took most of the reading time. Otherwise token by token.
+            try:
+                ints = np.array(tokens[pos:], dtype=np.int64)
+            except ValueError:
+                ints = None
+            if ints is not None:
+                first, used = _first_items(ints, el["count"])
+                if used < 0:
+                    raise FileFormatError(f"{path}: truncated or malformed in element {el['name']!r}")
+                out[el["name"]] = first
+                pos += used
+                continue
             lists = []
             try:
                 for _ in range(el["count"]):
@@ -79,7 +110,7 @@ def _parse_ascii(path, body: bytes, elements):
                     pos += 1 + c
             except (IndexError, ValueError):
                 raise FileFormatError(f"{path}: truncated or malformed in element {el['name']!r}") from None
-            out[el["name"]] = lists
+            out[el["name"]] = np.array([c[0] if c else -1 for c in lists], np.int64)
         else:
             raise FileFormatError(f"{path}: element {el['name']!r} mixes lists and scalars (not a range grid)")
     return out
@@ -112,7 +143,7 @@ def _parse_binary(path, body: bytes, elements, big: bool):
                     raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
                 lists.append(np.frombuffer(body, idt, c, pos).tolist())
                 pos += c * idt.itemsize
-            out[el["name"]] = lists
+            out[el["name"]] = np.array([c[0] if c else -1 for c in lists], np.int64)
         else:
             raise FileFormatError(f"{path}: element {el['name']!r} mixes lists and scalars (not a range grid)")
     return out
@@ -160,7 +191,7 @@ def read_ply_grid(path, units: str | None = None, pose: Pose | None = None) -> R
     parsed = _parse_ascii(p, body, elements) if fmt == "ascii" else _parse_binary(p, body, elements,
                                                                                    fmt == "binary_big_endian")
     verts = parsed["vertex"][:, :3]
-    idx = np.array([c[0] if c else -1 for c in parsed["range_grid"]], np.int64)
+    idx = parsed["range_grid"]  # each cell's first vertex index, -1 for an empty cell
     if idx.size and (idx.max() >= len(verts) or idx.min() < -1):
         bad = int(idx[(idx >= len(verts)) | (idx < -1)][0])
         raise FileFormatError(f"{p}: range_grid index {bad} out of range (the file has {len(verts)} vertices)")
