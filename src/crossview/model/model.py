@@ -221,34 +221,34 @@ class CrossSectionModel:
         """
         if not self._free:
             return 0
+        opened = [(k, i, p) for k, ps in enumerate(self._pieces) for i, p in enumerate(ps) if not p.closed]
+        if not opened:
+            return 0
+        # every open point of every plane against each map at once
+        pts = np.vstack([self.planes[k].to_3d(np.asarray(p.pts, float)) for k, _, p in opened])
+        tol = np.concatenate([3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float) for _, _, p in opened])
+        seen = np.zeros(len(pts), bool)
+        for fmap in self._free:
+            seen |= fmap.seen_through(pts, tol)
+        offsets = np.cumsum([0] + [len(p) for _, _, p in opened])
+        cuts = {}
+        for (k, i, p), a, b in zip(opened, offsets[:-1], offsets[1:]):
+            s = _long_runs(seen[a:b], CARVE_RUN)
+            if s.any():
+                cuts.setdefault(k, {})[i] = s
         removed = 0
-        for k, pieces in enumerate(self._pieces):
-            if not pieces:
-                continue
-            plane = self.planes[k]
+        for k, by_piece in cuts.items():
             out = []
-            changed = False
-            for p in pieces:
-                if p.closed:  # a loop is the views' consensus: carving it would reopen the plane
+            for i, p in enumerate(self._pieces[k]):
+                if i in by_piece:
+                    removed += int(by_piece[i].sum())
+                    out.extend(_split_unseen(p, by_piece[i]))
+                else:
                     out.append(p)
-                    continue
-                pts = plane.to_3d(np.asarray(p.pts, float))
-                tol = 3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float)
-                seen = np.zeros(len(pts), bool)
-                for fmap in self._free:
-                    seen |= fmap.seen_through(pts, tol)
-                seen = _long_runs(seen, CARVE_RUN)
-                if not seen.any():
-                    out.append(p)
-                    continue
-                changed = True
-                removed += int(seen.sum())
-                out.extend(_split_unseen(p, seen))
-            if changed:
-                # what carving leaves beside a loop is absorbed like any fragment running alongside it
-                self._pieces[k] = [q.compact(0.25 * float(median(_f64(q.sig))))
-                                   for q in absorb_alongside_loops(close_small_gaps(out))]
-                self._gaps.pop(k, None)
+            # what carving leaves beside a loop is absorbed like any fragment running alongside it
+            self._pieces[k] = [q.compact(0.25 * float(median(_f64(q.sig))))
+                               for q in absorb_alongside_loops(close_small_gaps(out))]
+            self._gaps.pop(k, None)
         return removed
 
     # -- access ---------------------------------------------------------------
