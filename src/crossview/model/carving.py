@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from ..rangeimage import RangeImage
@@ -62,39 +63,34 @@ class FreeSpaceMap:
     @classmethod
     def from_view(cls, view: RangeImage) -> "FreeSpaceMap | None":
         """The map of one view, or None when its beams spread too wide for one gnomonic grid."""
-        R = view.pose.rotation
-        ranges = np.asarray(view.ranges, np.float64)
-        ok = np.isfinite(ranges)
-        if ok.sum() < 16:
+        R = np.ascontiguousarray(view.pose.rotation, np.float64)
+        dirs = np.ascontiguousarray(view.device.directions(), np.float64)
+        ranges = np.ascontiguousarray(view.ranges, np.float32)
+        # world-frame mean beam of the valid pixels, and the spread of the beams about it
+        a_dev, count, cos_min = _mean_beam(ranges, dirs)
+        if count < 16:
             return None
-        d = view.device.directions()[ok] @ R.T  # world-frame unit beams of the valid pixels
-        r = ranges[ok]
-        a = d.mean(axis=0)
-        a /= np.linalg.norm(a)
-        da = d @ a
-        if da.min() < MIN_COS:
+        a = R @ a_dev
+        if cos_min < MIN_COS:
             return None
         # the map's frame turns with the view (a rigid motion of view and points changes nothing)
         e1 = next(x - (x @ a) * a for x in (R[:, 0], R[:, 1]) if np.linalg.norm(x - (x @ a) * a) > 0.1)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(a, e1)
-        g = np.column_stack([d @ e1, d @ e2]) / da[:, None]
-        lo = g.min(axis=0)
-        hi = g.max(axis=0)
+        axes_dev = np.vstack([e1, e2, a]) @ R  # the same axes in the device frame
+        lo, hi, r_lo, r_hi = _gnomonic_bounds(ranges, dirs, axes_dev)
         # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)
         px = max(view.device.angular_step(), 1e-9)
         n = np.clip(np.ceil((hi - lo) / (2.0 * px)), 8, MAX_BINS).astype(np.int64)
         step = np.maximum((hi - lo) / n, 1e-12)
-        idx = np.minimum(((g - lo) / step).astype(np.int64), n - 1)
-        near = np.full(tuple(n), np.inf)
-        np.minimum.at(near, (idx[:, 0], idx[:, 1]), r)
+        near = _bin_nearest(ranges, dirs, axes_dev, lo, step, int(n[0]), int(n[1]))
         empty = ~np.isfinite(near)
         # The nearest of each bin and its neighbours: a contour point lies between two adjacent
         # pixels, which may fall in neighbouring bins, and across a depth edge a nearer surface
         # reaches into the bin between its samples. So no point is ever in front of its own view.
         near = ndimage.minimum_filter(near, size=3, mode="nearest")
-        r0 = float(r.min())
-        scale = max((float(r.max()) - r0) / 65534.0, 1e-12)
+        r0 = float(r_lo)
+        scale = max((float(r_hi) - r0) / 65534.0, 1e-12)
         q = np.floor((near - r0) / scale)  # rounded towards the sensor: never claims more free space
         q = np.where(empty | ~np.isfinite(q), _NONE, np.clip(q, 0, 65534)).astype(np.uint16)
         return cls(np.asarray(view.pose.translation, float).copy(), np.vstack([e1, e2, a]), lo, step, r0, scale,
@@ -142,3 +138,70 @@ def maps_from_state(state) -> list:
         out.append(FreeSpaceMap(row[:3].copy(), row[3:12].reshape(3, 3).copy(), row[12:14].copy(),
                                 row[14:16].copy(), float(row[16]), float(row[17]), q))
     return out
+
+
+@njit(cache=True, nogil=True)
+def _mean_beam(ranges, dirs):
+    """Normalised mean device-frame beam of the valid pixels, their count, and the smallest
+    cosine between a valid beam and that mean."""
+    H, W = ranges.shape
+    s = np.zeros(3)
+    count = 0
+    for i in range(H):
+        for j in range(W):
+            if np.isfinite(ranges[i, j]):
+                for c in range(3):
+                    s[c] += dirs[i, j, c]
+                count += 1
+    norm = np.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2)
+    if count == 0 or norm == 0:
+        return s, 0, -1.0
+    s /= norm
+    cmin = 1.0
+    for i in range(H):
+        for j in range(W):
+            if np.isfinite(ranges[i, j]):
+                cmin = min(cmin, dirs[i, j, 0] * s[0] + dirs[i, j, 1] * s[1] + dirs[i, j, 2] * s[2])
+    return s, count, cmin
+
+
+@njit(cache=True, nogil=True)
+def _gnomonic_bounds(ranges, dirs, axes):
+    H, W = ranges.shape
+    lo = np.full(2, np.inf)
+    hi = np.full(2, -np.inf)
+    r_lo = np.inf
+    r_hi = -np.inf
+    for i in range(H):
+        for j in range(W):
+            r = ranges[i, j]
+            if not np.isfinite(r):
+                continue
+            da = dirs[i, j, 0] * axes[2, 0] + dirs[i, j, 1] * axes[2, 1] + dirs[i, j, 2] * axes[2, 2]
+            for c in range(2):
+                g = (dirs[i, j, 0] * axes[c, 0] + dirs[i, j, 1] * axes[c, 1] + dirs[i, j, 2] * axes[c, 2]) / da
+                lo[c] = min(lo[c], g)
+                hi[c] = max(hi[c], g)
+            r_lo = min(r_lo, r)
+            r_hi = max(r_hi, r)
+    return lo, hi, r_lo, r_hi
+
+
+@njit(cache=True, nogil=True)
+def _bin_nearest(ranges, dirs, axes, lo, step, nu, nv):
+    """The nearest range of the valid pixels in each gnomonic bin (inf where none)."""
+    H, W = ranges.shape
+    near = np.full((nu, nv), np.inf)
+    for i in range(H):
+        for j in range(W):
+            r = ranges[i, j]
+            if not np.isfinite(r):
+                continue
+            da = dirs[i, j, 0] * axes[2, 0] + dirs[i, j, 1] * axes[2, 1] + dirs[i, j, 2] * axes[2, 2]
+            gu = (dirs[i, j, 0] * axes[0, 0] + dirs[i, j, 1] * axes[0, 1] + dirs[i, j, 2] * axes[0, 2]) / da
+            gv = (dirs[i, j, 0] * axes[1, 0] + dirs[i, j, 1] * axes[1, 1] + dirs[i, j, 2] * axes[1, 2]) / da
+            u = min(max(np.int64((gu - lo[0]) / step[0]), 0), nu - 1)
+            v = min(max(np.int64((gv - lo[1]) / step[1]), 0), nv - 1)
+            if r < near[u, v]:
+                near[u, v] = r
+    return near
