@@ -57,7 +57,7 @@ def update_times(scene):
     views = [scene.scan_sensor(cv.Sensor(s.name, cv.SphericalDevice(1024, 1024, s.device.alpha, s.device.beta),
                                          s.pose)) for s in s0]
     cv.extract_sections(views[0], PLANES)  # warm-up
-    for rep in range(2):
+    for rep in range(3):
         model = cv.CrossSectionModel(PLANES)
         times = []
         for v in views:
@@ -65,7 +65,7 @@ def update_times(scene):
             s = model.update(v)
             times.append((time.perf_counter() - t, s.seconds_extract, s.seconds_fuse))
         out.append(times)
-    best = [min(out[0][k], out[1][k]) for k in range(len(views))]
+    best = [min(o[k] for o in out) for k in range(len(views))]
     return best, model
 
 

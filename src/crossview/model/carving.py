@@ -67,7 +67,9 @@ class FreeSpaceMap:
         dirs = np.ascontiguousarray(view.device.directions(), np.float64)
         ranges = np.ascontiguousarray(view.ranges, np.float32)
         # world-frame mean beam of the valid pixels, and the spread of the beams about it
-        a_dev, count, cos_min = _mean_beam(ranges, dirs)
+        # the mean beam and the bounds from every 3rd row and column (pixels beyond the bounds
+        # fall into the edge bins, which only makes those bins nearer: conservative)
+        a_dev, count, cos_min = _mean_beam(ranges[::3, ::3], dirs[::3, ::3])
         if count < 16:
             return None
         a = R @ a_dev
@@ -78,12 +80,12 @@ class FreeSpaceMap:
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(a, e1)
         axes_dev = np.vstack([e1, e2, a]) @ R  # the same axes in the device frame
-        lo, hi, r_lo, r_hi = _gnomonic_bounds(ranges, dirs, axes_dev)
+        lo, hi = _gnomonic_bounds(ranges[::3, ::3], dirs[::3, ::3], axes_dev)
         # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)
         px = max(view.device.angular_step(), 1e-9)
         n = np.clip(np.ceil((hi - lo) / (2.0 * px)), 8, MAX_BINS).astype(np.int64)
         step = np.maximum((hi - lo) / n, 1e-12)
-        near = _bin_nearest(ranges, dirs, axes_dev, lo, step, int(n[0]), int(n[1]))
+        near, r_lo, r_hi = _bin_nearest(ranges, dirs, axes_dev, lo, step, int(n[0]), int(n[1]))
         empty = ~np.isfinite(near)
         # The nearest of each bin and its neighbours: a contour point lies between two adjacent
         # pixels, which may fall in neighbouring bins, and across a depth edge a nearer surface
@@ -97,15 +99,12 @@ class FreeSpaceMap:
                    q)
 
     def seen_through(self, points: np.ndarray, tolerance) -> np.ndarray:
-        """Which ``points`` (N, 3) lie more than ``tolerance`` (model units) in front of the
-        surface this view saw along their beam: (N,) bool, False where it holds no evidence."""
-        d = np.asarray(points, float) - self.origin
-        loc = d @ self.axes.T
-        r = np.linalg.norm(d, axis=1)
-        out = np.zeros(len(d), bool)
-        front = loc[:, 2] > MIN_COS * r
-        if not front.any():
-            return out
+        """Which ``points`` (N, 3) lie more than ``tolerance`` (model units; scalar or (N,)) in
+        front of the surface this view saw along their beam: (N,) bool, False where it holds no
+        evidence."""
+        pts = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
+        tol = np.ascontiguousarray(np.broadcast_to(np.asarray(tolerance, np.float64), (len(pts),)))
+        return _seen_through(pts, tol, self.origin, self.axes, self.lo, self.step, self.r0, self.scale, self.q)
         g = loc[front, :2] / loc[front, 2:3]
         idx = np.floor((g - self.lo) / self.step).astype(np.int64)
         nu, nv = self.q.shape
@@ -170,8 +169,6 @@ def _gnomonic_bounds(ranges, dirs, axes):
     H, W = ranges.shape
     lo = np.full(2, np.inf)
     hi = np.full(2, -np.inf)
-    r_lo = np.inf
-    r_hi = -np.inf
     for i in range(H):
         for j in range(W):
             r = ranges[i, j]
@@ -182,16 +179,17 @@ def _gnomonic_bounds(ranges, dirs, axes):
                 g = (dirs[i, j, 0] * axes[c, 0] + dirs[i, j, 1] * axes[c, 1] + dirs[i, j, 2] * axes[c, 2]) / da
                 lo[c] = min(lo[c], g)
                 hi[c] = max(hi[c], g)
-            r_lo = min(r_lo, r)
-            r_hi = max(r_hi, r)
-    return lo, hi, r_lo, r_hi
+    return lo, hi
 
 
 @njit(cache=True, nogil=True)
 def _bin_nearest(ranges, dirs, axes, lo, step, nu, nv):
-    """The nearest range of the valid pixels in each gnomonic bin (inf where none)."""
+    """The nearest range of the valid pixels in each gnomonic bin (inf where none), and the
+    smallest and largest range."""
     H, W = ranges.shape
     near = np.full((nu, nv), np.inf)
+    r_lo = np.inf
+    r_hi = -np.inf
     for i in range(H):
         for j in range(W):
             r = ranges[i, j]
@@ -204,4 +202,31 @@ def _bin_nearest(ranges, dirs, axes, lo, step, nu, nv):
             v = min(max(np.int64((gv - lo[1]) / step[1]), 0), nv - 1)
             if r < near[u, v]:
                 near[u, v] = r
-    return near
+            r_lo = min(r_lo, r)
+            r_hi = max(r_hi, r)
+    return near, r_lo, r_hi
+
+
+@njit(cache=True, nogil=True)
+def _seen_through(pts, tol, origin, axes, lo, step, r0, scale, q):
+    nu, nv = q.shape
+    out = np.zeros(pts.shape[0], np.bool_)
+    for i in range(pts.shape[0]):
+        dx = pts[i, 0] - origin[0]
+        dy = pts[i, 1] - origin[1]
+        dz = pts[i, 2] - origin[2]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        da = dx * axes[2, 0] + dy * axes[2, 1] + dz * axes[2, 2]
+        if not da > MIN_COS * r:
+            continue  # behind the sensor or beyond the map's cone
+        gu = (dx * axes[0, 0] + dy * axes[0, 1] + dz * axes[0, 2]) / da
+        gv = (dx * axes[1, 0] + dy * axes[1, 1] + dz * axes[1, 2]) / da
+        u = np.floor((gu - lo[0]) / step[0])
+        v = np.floor((gv - lo[1]) / step[1])
+        if u < 0 or v < 0 or u >= nu or v >= nv:
+            continue
+        b = q[np.int64(u), np.int64(v)]
+        if b == 65535:
+            continue
+        out[i] = r < r0 + b * scale - tol[i]
+    return out

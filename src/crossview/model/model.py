@@ -171,7 +171,9 @@ class CrossSectionModel:
 
         Keys: ``offsets`` (P + 1,) int64, ``plane`` (P,) int32, ``closed`` (P,) bool, ``ends`` (P, 2) int8,
         ``pts`` (N, 2) float32, ``w`` (N,) float32, ``fp`` (N,) float16, ``sig`` (N,) float16,
-        ``seen`` the fused views' content hashes and ``names`` their names (str arrays), ``units`` (str).
+        ``seen`` the fused views' content hashes and ``names`` their names (str arrays), ``units`` (str),
+        and the views' free-space maps: ``free_meta`` (V, 18) float64 (origin, axes, gnomonic origin and
+        bin size, r0, scale), ``free_shape`` (V, 2) int64, ``free_q`` (sum of bins,) uint16.
         """
         pieces = [(k, p) for k, ps in enumerate(self._pieces) for p in ps]
         lengths = [len(p) for _, p in pieces]
