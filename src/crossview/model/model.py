@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import threading
 import time
 from dataclasses import dataclass
 
@@ -112,22 +111,12 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        t0 = time.perf_counter()
-        if sections is None:
-            # hashing the ranges (hashlib frees the GIL) overlaps the extraction; a repeated view
-            # costs one wasted extraction, a new one nothing
-            hashed = {}
-            worker = threading.Thread(target=lambda: hashed.setdefault("key", self.view_hash(view)))
-            worker.start()
-            try:
-                sections = extract_sections(view, self.planes)
-            finally:
-                worker.join()
-            key = hashed["key"]
-        else:
-            key = self.view_hash(view)
+        key = self.view_hash(view)
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        t0 = time.perf_counter()
+        if sections is None:
+            sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
         sigma_r = _range_sigma(view)
         gaps_before = len(self.gaps())
