@@ -57,6 +57,37 @@ def test_ascii_and_binary_agree(view, tmp_path):
 
 
 @needs_bunny
+def test_bunny_model_against_the_reference_slices():
+    """The README's bunny model (ten scans, y = 0.040 .. 0.180 m every 1 mm) against the
+    reference mesh's exact slices: median <= 0.1 mm, p90 <= 0.3 mm, coverage >= 98%."""
+    # Credit: Stanford Computer Graphics Laboratory (Stanford 3D Scanning Repository).
+    import shapely
+    import trimesh
+
+    ref = trimesh.load(BUNNY / "reconstruction" / "bun_zipper.ply", process=False)
+    planes = cv.parse_planes("y:0.040:0.180:0.001")
+    model = cv.CrossSectionModel(planes)
+    for v in read_conf(BUNNY / "bun.conf"):
+        model.update(v)
+    d_all, covered, total = [], 0.0, 0.0
+    for k, pl in enumerate(planes):
+        sec = ref.section(plane_origin=pl.origin, plane_normal=pl.normal)
+        ml = shapely.MultiLineString([pl.to_2d(sec.vertices[e.points]) for e in sec.entities])
+        curves = [np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d for c in model[k]]
+        for c in curves:
+            d_all.append(shapely.distance(shapely.points(c), ml))
+        samples = shapely.line_interpolate_point(ml, np.arange(0, ml.length, 2e-4))
+        near = shapely.distance(samples, shapely.MultiLineString(curves)) < 5e-4 if curves else 0.0
+        covered += np.mean(near) * ml.length
+        total += ml.length
+    d = np.concatenate(d_all) * 1000  # mm
+    assert np.median(d) <= 0.1
+    assert np.percentile(d, 90) <= 0.3
+    assert covered / total >= 0.98
+    assert model.closed_planes >= 60  # most of the body closes (the ears' insides are unseen)
+
+
+@needs_bunny
 def test_stanford_conf_pose_convention_against_the_reference_mesh():
     # Credit: Stanford Computer Graphics Laboratory (Stanford 3D Scanning Repository).
     import trimesh
