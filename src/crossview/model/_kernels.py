@@ -315,11 +315,11 @@ def polyline_length(pts, closed):
 
 
 @njit(cache=True, nogil=True)
-def any_far(pts, P, starts, closed, thresh, same_way):
+def any_far(pts, P, starts, closed, thresh, same_way, min_way):
     """Whether any of ``pts`` (an ordered polyline) lies farther than ``thresh`` from every
-    segment of the pieces, or (with ``same_way`` > -1 and at least 8 points) nearest to a
-    segment running another way (cosine of the angle between their directions, over +-3
-    points, at most ``same_way``).
+    segment of the pieces, or (with ``same_way`` > -1 and at least ``min_way`` points) mostly
+    nearest to segments running another way (cosine of the angle between their directions,
+    over +-3 points, at most ``same_way``, at more than half the points).
 
     A point's distance to the segment followed from its predecessor's bounds its true
     distance from above: only points that look far are measured against every segment.
@@ -334,6 +334,7 @@ def any_far(pts, P, starts, closed, thresh, same_way):
         prev[a] = b - 1 if closed[k] else a
     box = _chunk_boxes(P, nxt)
     g = -1
+    other = 0  # points nearest to a segment running another way
     for i in range(n):
         x = pts[i, 0]
         y = pts[i, 1]
@@ -344,7 +345,7 @@ def any_far(pts, P, starts, closed, thresh, same_way):
             g, t, d = _nearest_segment(x, y, P, nxt, box, 0, m, -1, 0.0, np.inf)
             if g < 0 or d > thresh:
                 return True
-        if same_way > -1.0 and n >= 8:  # a few points' tangents say little: nearness decides
+        if same_way > -1.0 and n >= min_way:  # a few points' tangents say little: nearness decides
             ia = max(i - 3, 0)  # a wide window: fragments are noisy
             ib = min(i + 3, n - 1)
             tx = pts[ib, 0] - pts[ia, 0]
@@ -354,8 +355,8 @@ def any_far(pts, P, starts, closed, thresh, same_way):
             uy = P[j, 1] - P[g, 1]
             nt = np.sqrt(tx * tx + ty * ty) * np.sqrt(ux * ux + uy * uy)
             if nt > 0 and tx * ux + ty * uy <= same_way * nt:
-                return True
-    return False
+                other += 1
+    return 2 * other > n
 
 
 @njit(cache=True)

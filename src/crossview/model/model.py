@@ -440,8 +440,11 @@ def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float)
 
 
 def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
-    """``flags`` with runs of True shorter than ``n`` cleared."""
+    """``flags`` with runs of True shorter than ``n`` cleared (unless the run is all of them:
+    a fragment of a few points seen through everywhere goes too)."""
     f = np.asarray(flags, bool)
+    if f.all():
+        return f.copy()
     edges = np.flatnonzero(np.diff(np.concatenate([[0], f.astype(np.int8), [0]])))
     out = np.zeros_like(f)
     for a, b in zip(edges[::2], edges[1::2]):

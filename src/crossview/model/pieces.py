@@ -297,7 +297,7 @@ def absorb_redundant(pieces: list) -> list:
         np.cumsum([len(q) for q in others], out=starts[1:])
         if any_far(_f64(p.pts), np.concatenate([q.pts for q in others]).astype(np.float64), starts,
                    np.array([q.closed for q in others]),
-                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach, -2.0):
+                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach, -2.0, 0):
             a += 1
             continue
         merged, grown = merge_curve([q.copy() for q in others], p)
@@ -348,6 +348,10 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
 ALONGSIDE = 4.0
 
 
+#: Fragments with fewer points are judged alongside a loop by nearness alone (their tangents are noise).
+ALONGSIDE_MIN_WAY = 16
+
+
 def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE) -> list:
     """Drop open pieces that run alongside a closed loop of the plane, the same way, within
     ``scale`` joint tolerances everywhere.
@@ -368,7 +372,7 @@ def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE) -> list:
     for p in pieces:
         if not p.closed and len(p) >= 2:
             tol = scale * (3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach)
-            if not any_far(_f64(p.pts), P, starts, flags, tol, _SAME_WAY):
+            if not any_far(_f64(p.pts), P, starts, flags, tol, _SAME_WAY, ALONGSIDE_MIN_WAY):
                 continue
         out.append(p)
     return out
