@@ -253,6 +253,12 @@ def merge_core(npts, nw, nfp, nsig, P, Pw, Pfp, Psig, starts, closed, same_way, 
         nprev = np.arange(-1, n - 1)
         nprev[0] = 0
         nbox = _chunk_boxes(npts, nnxt)
+        # the classification's answers, inverted: a new point next to each vertex (a simplified
+        # piece's vertices lie many new points apart, beyond a short track)
+        hint = np.full(m, -1, np.int64)
+        for i in range(n):
+            if near[i] >= 0 and hint[near[i]] < 0:
+                hint[near[i]] = i
         for r in range(R):
             if runs[r, 0] != 1 or runs[r, 3] - runs[r, 2] < 2:
                 continue
@@ -278,6 +284,8 @@ def merge_core(npts, nw, nfp, nsig, P, Pw, Pfp, Psig, starts, closed, same_way, 
                 if x < bx0 - tol or x > bx1 + tol or y < by0 - tol or y > by1 + tol:
                     continue
                 found = False
+                if hint[g] >= 0:  # a new point that found this vertex nearest: start beside it
+                    v = min(max(hint[g], a), b - 2)
                 if v >= 0:
                     v, t, d, inside = _track(x, y, npts, nnxt, nprev, v, 4)
                     # the window may stray outside the stretch a..b-1: then search exactly
