@@ -84,7 +84,7 @@ def test_bunny_model_against_the_reference_slices():
     assert np.median(d) <= 0.1
     assert np.percentile(d, 90) <= 0.3
     assert covered / total >= 0.98
-    assert model.closed_planes >= 80  # most of the body closes (the ears' insides are unseen)
+    assert model.closed_planes >= 100  # most of the body closes (parts of the ears and head are unseen)
 
 
 @needs_bunny

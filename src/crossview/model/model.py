@@ -128,9 +128,9 @@ class CrossSectionModel:
             for c in sections[k]:
                 if len(c) < 2:
                     continue
-                new = _observation(c, self.planes[k], view, step, sigma_r)
-                pieces, grown = merge_curve(pieces, new)
-                new_len += grown
+                for new in _split_at_leaps(_observation(c, self.planes[k], view, step, sigma_r)):
+                    pieces, grown = merge_curve(pieces, new)
+                    new_len += grown
                 added += len(c)
             # Loops keep the vertices that matter to a quarter of their position sigma.
             pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
@@ -437,6 +437,41 @@ def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float)
                                      float(sigma_r), bool(c.end_reasons))
     head, tail = c.end_reasons if c.end_reasons else ("", "")
     return Piece(q, w, fp, sig, c.closed, head, tail)
+
+
+#: tan(85 deg): a surface seen at a steeper incidence than this is taken as a depth edge (the
+#: extraction's jump-edge rule, docs/sections.md).
+_LEAP = float(np.tan(np.radians(85.0)))
+
+
+def _split_at_leaps(p: Piece) -> list:
+    """Cut an observation where one segment is longer than a surface at 85 degrees incidence
+    makes between two beams (tan 85 x footprint): a depth edge the range test let through, a
+    curve bridging the gap between two thin parts (the bunny's ears) seen edge on."""
+    q = np.asarray(p.pts, float)
+    if len(q) < 2:
+        return []
+    seg = np.linalg.norm(np.diff(np.vstack([q, q[:1]]) if p.closed else q, axis=0), axis=1)
+    fp = np.asarray(p.fp, float)
+    reach = _LEAP * np.maximum(fp, np.roll(fp, -1))[:len(seg)]
+    leaps = np.flatnonzero(seg > reach)
+    if not len(leaps):
+        return [p]
+    if p.closed:  # open the loop after its first leap
+        s = int(leaps[0]) + 1
+        p = Piece(np.roll(p.pts, -s, axis=0), np.roll(p.w, -s), np.roll(p.fp, -s), np.roll(p.sig, -s), False,
+                  "jump", "jump")
+        leaps = (leaps[1:] - s) % len(q)
+        leaps = np.sort(leaps[leaps < len(q) - 1])
+    bounds = np.concatenate([[0], leaps + 1, [len(p)]])
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if b - a >= 2:
+            part = p.sub(int(a), int(b))
+            part.head = part.head if a == 0 else "jump"
+            part.tail = part.tail if b == len(p) else "jump"
+            out.append(part)
+    return out
 
 
 def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
