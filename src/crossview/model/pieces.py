@@ -19,6 +19,7 @@ Merging a new observation (a curve from one view) into a plane:
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -102,13 +103,14 @@ def _f64(a):
 
 def _concat(parts, closed=False):
     parts = [p for p in parts if len(p)]
-    head = parts[0].head
-    tail = parts[-1].tail
-    return Piece(np.vstack([np.asarray(p.pts, float) for p in parts]),
-                 np.concatenate([np.asarray(p.w, float) for p in parts]),
-                 np.concatenate([np.asarray(p.fp, float) for p in parts]),
-                 np.concatenate([np.asarray(p.sig, float) for p in parts]), closed,
-                 head if not closed else "", tail if not closed else "")
+    n = sum(len(p) for p in parts)
+    pts, w, fp, sig = np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n)
+    at = 0
+    for p in parts:  # slice assignment converts float32/float16 on the way
+        b = at + len(p)
+        pts[at:b], w[at:b], fp[at:b], sig[at:b] = p.pts, p.w, p.fp, p.sig
+        at = b
+    return Piece(pts, w, fp, sig, closed, parts[0].head if not closed else "", parts[-1].tail if not closed else "")
 
 
 def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
@@ -125,8 +127,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     if not open_or_closed:
         return [new], new.length
     # The pieces as one float64 array each; the fold updates them in place.
-    starts = np.zeros(len(open_or_closed) + 1, np.int64)
-    np.cumsum([len(p) for p in open_or_closed], out=starts[1:])
+    starts = np.array([0, *itertools.accumulate(len(p) for p in open_or_closed)], np.int64)
     P = np.concatenate([p.pts for p in open_or_closed]).astype(np.float64)
     Pw = np.concatenate([p.w for p in open_or_closed]).astype(np.float64)
     Pfp = np.concatenate([p.fp for p in open_or_closed]).astype(np.float64)
@@ -153,7 +154,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
             free = new.sub(max(i0 - 1, 0), min(i1 + 1, n))
             free.head = "missing" if i0 > 0 else new.head
             free.tail = "missing" if i1 < n else new.tail
-            new_length += new.sub(i0, i1).length
+            new_length += float(polyline_length(_f64(new.pts[i0:i1]), False))
             if chain is not None:
                 tail = free.tail
                 result[chain] = _concat([result[chain], free.sub(1, len(free))])
