@@ -373,34 +373,38 @@ def median(a):
 
 
 @njit(cache=True, nogil=True)
-def observation_weights(q, beam, ranges, step, sigma_r, has_ends):
-    """Footprint, position sigma and weight of each point of a new curve.
+def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r):
+    """Footprint, position sigma and weight of each point of a view's new curves.
 
-    ``q`` (n, 2) plane coordinates, ``beam`` (n, 2) the in-plane components of each
-    point's beam (point minus sensor position). A range error moves a point across
-    the contour by sigma_r / cos(angle between beam and contour normal); the last
-    three points at each end of a curve with ends are down-weighted (grazing
+    ``q`` (N, 2) plane coordinates of all the curves, one after the other (curve c is
+    ``offsets[c]:offsets[c + 1]``), ``beam`` (N, 2) the in-plane components of each point's
+    beam (point minus sensor position), ``has_ends`` (C,) whether curve c is open. A range
+    error moves a point across the contour by sigma_r / cos(angle between beam and contour
+    normal); the last three points at each end of an open curve are down-weighted (grazing
     samples and mixed pixels live there).
     """
-    n = q.shape[0]
-    fp = np.empty(n)
-    sig = np.empty(n)
-    w = np.empty(n)
-    for i in range(n):
-        fp[i] = ranges[i] * step
-        a = max(i - 1, 0)
-        b = min(i + 1, n - 1)
-        tx = q[b, 0] - q[a, 0]
-        ty = q[b, 1] - q[a, 1]
-        tn = max(np.sqrt(tx * tx + ty * ty), 1e-12)
-        bn = max(np.sqrt(beam[i, 0] ** 2 + beam[i, 1] ** 2), 1e-12)
-        cos = abs(beam[i, 0] * -ty + beam[i, 1] * tx) / (tn * bn)
-        cos = min(max(cos, 0.1), 1.0)
-        sig[i] = np.sqrt((sigma_r / cos) ** 2 + (0.05 * fp[i]) ** 2)
-        w[i] = 1.0 / sig[i] ** 2
-    if has_ends:
-        for i, f in enumerate((0.25, 0.5, 0.75)):
-            if i < n // 2:
-                w[i] *= f
-                w[n - 1 - i] *= f
+    N = q.shape[0]
+    fp = np.empty(N)
+    sig = np.empty(N)
+    w = np.empty(N)
+    for c in range(offsets.shape[0] - 1):
+        lo, hi = offsets[c], offsets[c + 1]
+        n = hi - lo
+        for i in range(lo, hi):
+            fp[i] = ranges[i] * step
+            a = max(i - 1, lo)
+            b = min(i + 1, hi - 1)
+            tx = q[b, 0] - q[a, 0]
+            ty = q[b, 1] - q[a, 1]
+            tn = max(np.sqrt(tx * tx + ty * ty), 1e-12)
+            bn = max(np.sqrt(beam[i, 0] ** 2 + beam[i, 1] ** 2), 1e-12)
+            cos = abs(beam[i, 0] * -ty + beam[i, 1] * tx) / (tn * bn)
+            cos = min(max(cos, 0.1), 1.0)
+            sig[i] = np.sqrt((sigma_r / cos) ** 2 + (0.05 * fp[i]) ** 2)
+            w[i] = 1.0 / sig[i] ** 2
+        if has_ends[c]:
+            for i, f in enumerate((0.25, 0.5, 0.75)):
+                if i < n // 2:
+                    w[lo + i] *= f
+                    w[hi - 1 - i] *= f
     return fp, sig, w

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -122,23 +123,23 @@ class CrossSectionModel:
         gaps_before = len(self.gaps())
         step = view.device.angular_step()
 
+        new_by_plane = _observations(sections, self.planes, view, step, sigma_r)
+
         def fuse_plane(k):
             pieces = self._pieces[k]
             added, new_len = 0, 0.0
-            for c in sections[k]:
-                if len(c) < 2:
-                    continue
-                for new in _split_at_leaps(_observation(c, self.planes[k], view, step, sigma_r)):
+            for obs in new_by_plane[k]:
+                for new in _split_at_leaps(obs):
                     pieces, grown = merge_curve(pieces, new)
                     new_len += grown
-                added += len(c)
+                added += len(obs)
             # Loops keep the vertices that matter to a quarter of their position sigma.
             pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
             self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig)))) for p in pieces]
             self._gaps.pop(k, None)
             return added, new_len
 
-        results = [fuse_plane(k) for k in range(len(self.planes)) if sections[k]]
+        results = [fuse_plane(k) for k in new_by_plane]
         free = FreeSpaceMap.from_view(view)
         if free is not None:
             self._free.append(free)
@@ -428,15 +429,29 @@ def _range_sigma(view: RangeImage) -> float:
     return float(n.sigma + n.sigma_proportional * r + n.quantization / math.sqrt(12.0))
 
 
-def _observation(c: Curve, plane, view: RangeImage, step: float, sigma_r: float) -> Piece:
-    """A curve as a new piece with per-point footprint, position sigma and weight."""
-    q = np.ascontiguousarray(c.points2d, np.float64)
-    # in-plane components of each point's beam
-    beam = (c.points - view.pose.translation) @ plane._uv.T
-    fp, sig, w = observation_weights(q, beam, np.ascontiguousarray(c.ranges, np.float64), float(step),
-                                     float(sigma_r), bool(c.end_reasons))
-    head, tail = c.end_reasons if c.end_reasons else ("", "")
-    return Piece(q, w, fp, sig, c.closed, head, tail)
+def _observations(sections: Sections, planes, view: RangeImage, step: float, sigma_r: float) -> dict:
+    """Each plane's new curves (two points or more) as pieces with per-point footprint,
+    position sigma and weight: {plane: [Piece, ...]}, all computed in one pass."""
+    curves = [(k, c) for k in range(len(planes)) for c in sections[k] if len(c) >= 2]
+    if not curves:
+        return {}
+    offsets = np.array([0, *itertools.accumulate(len(c) for _, c in curves)], np.int64)
+    q = np.concatenate([c.points2d for _, c in curves])
+    # in-plane components of each point's beam, each with its own plane's axes
+    uv = np.stack([planes[k]._uv for k in range(len(planes))])
+    rel = np.concatenate([c.points for _, c in curves]) - view.pose.translation
+    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
+        beam = rel @ uv[0].T
+    else:
+        beam = np.einsum("nj,nij->ni", rel, uv[np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))])
+    fp, sig, w = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
+                                     np.array([bool(c.end_reasons) for _, c in curves]), float(step),
+                                     float(sigma_r))
+    out: dict[int, list] = {}
+    for (k, c), a, b in zip(curves, offsets[:-1], offsets[1:]):
+        head, tail = c.end_reasons if c.end_reasons else ("", "")
+        out.setdefault(k, []).append(Piece(q[a:b], w[a:b], fp[a:b], sig[a:b], c.closed, head, tail))
+    return out
 
 
 #: tan(85 deg): a surface seen at a steeper incidence than this is taken as a depth edge (the

@@ -246,6 +246,7 @@ class GridDevice(DeviceModel):
         d[~np.isfinite(d).all(axis=-1)] = np.nan
         d.setflags(write=False)
         self._d = d
+        self._step = None
         self.rows, self.cols = d.shape[:2]
 
     @classmethod
@@ -262,10 +263,12 @@ class GridDevice(DeviceModel):
         return self._d
 
     def angular_step(self) -> float:
-        d = self._d
-        steps = [np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), np.linalg.norm(d[1:] - d[:-1], axis=-1)]
-        vals = np.concatenate([s[np.isfinite(s)] for s in steps])
-        return float(np.median(vals)) if vals.size else 0.0
+        if self._step is None:  # the median over the whole grid: once per device
+            d = self._d
+            steps = [np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), np.linalg.norm(d[1:] - d[:-1], axis=-1)]
+            vals = np.concatenate([s[np.isfinite(s)] for s in steps])
+            self._step = float(np.median(vals)) if vals.size else 0.0
+        return self._step
 
     def to_dict(self) -> dict:
         # The directions themselves travel as an array next to the metadata (see file-formats.md).
