@@ -322,9 +322,45 @@ def test_older_schema_is_migrated(views, tmp_path, monkeypatch):
     path = tmp_path / "old.db"
     with ModelDatabase.create(path, PLANES) as db:
         db.add(views[0])
-    monkeypatch.setattr(store, "SCHEMA_VERSION", 2)
-    monkeypatch.setitem(store._MIGRATIONS, 1, "ALTER TABLE views ADD COLUMN operator TEXT;")
+    monkeypatch.setattr(store, "SCHEMA_VERSION", 3)
+    monkeypatch.setitem(store._MIGRATIONS, 2, "ALTER TABLE views ADD COLUMN operator TEXT;")
     with store.ModelDatabase.open(path) as db:
-        assert db._conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "2"
+        assert db._conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "3"
         cols = [r[1] for r in db._conn.execute("PRAGMA table_info(views)")]
         assert "operator" in cols and db.view_count == 1
+
+
+def test_version_1_file_gains_the_free_space_table(views, tmp_path):
+    """A version-1 file (no free-space maps) opens, keeps its model, and takes more views."""
+    import sqlite3
+
+    path = tmp_path / "v1.db"
+    with ModelDatabase.create(path, PLANES) as db:
+        db.add(views[0])
+        before = db.model().state()
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute("DROP TABLE freespace")
+        conn.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+    conn.close()
+    with ModelDatabase.open(path) as db:
+        old = db.model()
+        assert old.free_space == () and np.array_equal(old.state()["pts"], before["pts"])
+        db.add(views[1])
+        assert len(db.model().free_space) == 1  # the new view's map; the old view left none
+
+
+def test_free_space_maps_stored_once_per_view(views, tmp_path):
+    path = tmp_path / "maps.db"
+    with ModelDatabase.create(path, PLANES) as db:
+        for v in views:
+            db.add(v)
+        rows = db._conn.execute("SELECT COUNT(*) FROM freespace").fetchone()[0]
+        model = db.model()
+        first = db.model(1)
+    assert rows == len(views) == len(model.free_space)
+    assert len(first.free_space) == 1
+    direct = cv.CrossSectionModel(PLANES)
+    for v in views:
+        direct.update(v)
+    assert all(np.array_equal(a.q, b.q) for a, b in zip(model.free_space, direct.free_space))

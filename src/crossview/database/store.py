@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import FileFormatError, InputError
 from ..model import CrossSectionModel
+from ..model.carving import maps_from_state, maps_state
 from ..rangeimage import RangeImage
 from ..sections import extract_sections
 from ..sections.spec import family_from_dict
@@ -26,7 +27,16 @@ from ..sections.spec import family_from_dict
 __all__ = ["ModelDatabase", "SCHEMA_VERSION", "FORMAT"]
 
 FORMAT = "crossview-model"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+
+# Each view's free-space map is stored once, with the view (not in every later snapshot, which
+# would grow with the square of the number of views).
+_FREESPACE = """
+CREATE TABLE freespace (
+    seq INTEGER PRIMARY KEY REFERENCES views(seq),
+    data BLOB NOT NULL                  -- .npz: free_meta, free_shape, free_q of this view's map
+);
+"""
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -50,16 +60,16 @@ CREATE TABLE sections (
 );
 CREATE TABLE snapshots (
     seq INTEGER PRIMARY KEY REFERENCES views(seq),
-    data BLOB NOT NULL,                 -- .npz: CrossSectionModel.state() after this view
+    data BLOB NOT NULL,                 -- .npz: CrossSectionModel.state() after this view, without free_*
     completeness REAL NOT NULL,
     closed_planes INTEGER NOT NULL,
     gaps INTEGER NOT NULL,
     volume REAL
 );
-"""
+""" + _FREESPACE
 
-# Migrations from version v to v + 1 (none yet: version 1 is the first).
-_MIGRATIONS: dict[int, str] = {}
+# Migrations from version v to v + 1.
+_MIGRATIONS: dict[int, str] = {1: _FREESPACE}
 
 
 def _npz(arrays: dict) -> bytes:
@@ -180,14 +190,20 @@ class ModelDatabase:
     def model(self, seq: int | None = None) -> CrossSectionModel:
         """The fused model after view ``seq`` (default: the latest); empty before any view."""
         if seq is None:
-            row = self._conn.execute("SELECT data FROM snapshots ORDER BY seq DESC LIMIT 1").fetchone()
+            row = self._conn.execute("SELECT data, seq FROM snapshots ORDER BY seq DESC LIMIT 1").fetchone()
         else:
-            row = self._conn.execute("SELECT data FROM snapshots WHERE seq = ?", (int(seq),)).fetchone()
+            row = self._conn.execute("SELECT data, seq FROM snapshots WHERE seq = ?", (int(seq),)).fetchone()
             if row is None:
                 raise InputError(f"history: no view number {seq} in {self.path} (it has {self.view_count})")
         if row is None:
             return CrossSectionModel(self.planes, units=self.units)
-        return CrossSectionModel.from_state(self.planes, _unnpz(row[0]))
+        state = _unnpz(row[0])
+        if "free_meta" not in state:  # the maps of the views up to this one, from their own rows
+            maps = [m for (blob,) in self._conn.execute(
+                "SELECT data FROM freespace WHERE seq <= ? ORDER BY seq", (int(row[1]),))
+                for m in maps_from_state(_unnpz(blob))]
+            state.update(maps_state(maps))
+        return CrossSectionModel.from_state(self.planes, state)
 
     def history(self) -> list[dict]:
         rows = self._conn.execute(
@@ -246,11 +262,17 @@ class ModelDatabase:
         if not store and source is None:
             raise InputError("add: a view kept by reference needs its source file")
         sections = extract_sections(view, self.planes)
+        maps_before = len(model.free_space)
         summary = model.update(view, sections)
+        new_maps = list(model.free_space[maps_before:])
         blob = _view_bytes(view) if store else None
         src_hash = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source is not None else None
         sec_blob = _npz(_sections_arrays(sections))
-        state_blob = _npz(model.state())
+        state = model.state()
+        for key_ in ("free_meta", "free_shape", "free_q"):
+            state.pop(key_)
+        state_blob = _npz(state)
+        free_blob = _npz(maps_state(new_maps)) if new_maps else None
         conn = self._conn
         try:
             conn.execute("BEGIN IMMEDIATE")
@@ -266,6 +288,8 @@ class ModelDatabase:
             if fail_after == "view":
                 raise RuntimeError("test: failure after the view row")
             conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
+            if free_blob is not None:
+                conn.execute("INSERT INTO freespace VALUES (?, ?)", (seq, free_blob))
             conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
                          (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
                           model.volume))
@@ -298,7 +322,7 @@ class ModelDatabase:
         with dst:
             self._conn.backup(dst)
         with dst:
-            for table in ("sections", "snapshots", "views"):
+            for table in ("sections", "snapshots", "freespace", "views"):
                 dst.execute(f"DELETE FROM {table} WHERE seq > ?", (int(seq),))
         dst.execute("VACUUM")
         dst.close()

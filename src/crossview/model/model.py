@@ -259,6 +259,11 @@ class CrossSectionModel:
         return out
 
     @property
+    def free_space(self) -> tuple:
+        """The fused views' free-space maps (:class:`~crossview.model.carving.FreeSpaceMap`), in order."""
+        return tuple(self._free)
+
+    @property
     def num_points(self) -> int:
         return sum(len(p) for ps in self._pieces for p in ps)
 
