@@ -373,7 +373,7 @@ def median(a):
 
 
 @njit(cache=True, nogil=True)
-def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r):
+def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r, leap):
     """Footprint, position sigma and weight of each point of a view's new curves.
 
     ``q`` (N, 2) plane coordinates of all the curves, one after the other (curve c is
@@ -381,12 +381,14 @@ def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r):
     beam (point minus sensor position), ``has_ends`` (C,) whether curve c is open. A range
     error moves a point across the contour by sigma_r / cos(angle between beam and contour
     normal); the last three points at each end of an open curve are down-weighted (grazing
-    samples and mixed pixels live there).
+    samples and mixed pixels live there). ``leaps`` (C,) counts each curve's segments longer
+    than ``leap`` footprints.
     """
     N = q.shape[0]
     fp = np.empty(N)
     sig = np.empty(N)
     w = np.empty(N)
+    leaps = np.zeros(offsets.shape[0] - 1, np.int64)
     for c in range(offsets.shape[0] - 1):
         lo, hi = offsets[c], offsets[c + 1]
         n = hi - lo
@@ -407,4 +409,12 @@ def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r):
                 if i < n // 2:
                     w[lo + i] *= f
                     w[hi - 1 - i] *= f
-    return fp, sig, w
+        # segments longer than leap x the larger footprint of their ends (the closing one too)
+        for i in range(lo, hi):
+            j = i + 1 if i + 1 < hi else lo
+            if j == lo and has_ends[c]:
+                break
+            L = np.sqrt((q[j, 0] - q[i, 0]) ** 2 + (q[j, 1] - q[i, 1]) ** 2)
+            if L > leap * max(fp[i], fp[j]):
+                leaps[c] += 1
+    return fp, sig, w, leaps

@@ -128,11 +128,10 @@ class CrossSectionModel:
         def fuse_plane(k):
             pieces = self._pieces[k]
             added, new_len = 0, 0.0
-            for obs in new_by_plane[k]:
-                for new in _split_at_leaps(obs):
-                    pieces, grown = merge_curve(pieces, new)
-                    new_len += grown
-                added += len(obs)
+            for new in new_by_plane[k]:
+                pieces, grown = merge_curve(pieces, new)
+                new_len += grown
+                added += len(new)
             # Loops keep the vertices that matter to a quarter of their position sigma.
             pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
             self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig)))) for p in pieces]
@@ -217,14 +216,23 @@ class CrossSectionModel:
         if not opened:
             return 0
         # every open point of every plane against each map at once
-        pts = np.vstack([self.planes[k].to_3d(np.asarray(p.pts, float)) for k, _, p in opened])
-        tol = np.concatenate([3.0 * np.asarray(p.sig, float) + 2.0 * np.asarray(p.fp, float) for _, _, p in opened])
+        offsets = np.array([0, *itertools.accumulate(len(p) for _, _, p in opened)], np.int64)
+        q = np.concatenate([p.pts for _, _, p in opened]).astype(np.float64)
+        plane_of = np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets))
+        uv = np.stack([pl._uv for pl in self.planes])
+        origins = np.stack([pl.origin for pl in self.planes])
+        if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
+            pts = q @ uv[0] + origins[plane_of]
+        else:
+            pts = np.einsum("ni,nij->nj", q, uv[plane_of]) + origins[plane_of]
+        tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
+            + 2.0 * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
         seen = np.zeros(len(pts), bool)
         for fmap in self._free:
             seen |= fmap.seen_through(pts, tol)
-        offsets = np.cumsum([0] + [len(p) for _, _, p in opened])
         cuts = {}
-        for (k, i, p), a, b in zip(opened, offsets[:-1], offsets[1:]):
+        for j in np.flatnonzero(np.add.reduceat(seen, offsets[:-1])):  # only pieces with a seen point
+            (k, i, p), a, b = opened[j], offsets[j], offsets[j + 1]
             s = _long_runs(seen[a:b], CARVE_RUN)
             if s.any():
                 cuts.setdefault(k, {})[i] = s
@@ -449,13 +457,14 @@ def _observations(sections: Sections, planes, view: RangeImage, step: float, sig
         beam = rel @ uv[0].T
     else:
         beam = np.einsum("nj,nij->ni", rel, uv[np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))])
-    fp, sig, w = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
-                                     np.array([bool(c.end_reasons) for _, c in curves]), float(step),
-                                     float(sigma_r))
+    fp, sig, w, leaps = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
+                                            np.array([not c.closed for _, c in curves]), float(step),
+                                            float(sigma_r), _LEAP)
     out: dict[int, list] = {}
-    for (k, c), a, b in zip(curves, offsets[:-1], offsets[1:]):
+    for (k, c), a, b, n_leaps in zip(curves, offsets[:-1], offsets[1:], leaps):
         head, tail = c.end_reasons if c.end_reasons else ("", "")
-        out.setdefault(k, []).append(Piece(q[a:b], w[a:b], fp[a:b], sig[a:b], c.closed, head, tail))
+        p = Piece(q[a:b], w[a:b], fp[a:b], sig[a:b], c.closed, head, tail)
+        out.setdefault(k, []).extend(_split_at_leaps(p) if n_leaps else [p])
     return out
 
 
