@@ -6,6 +6,7 @@ import hashlib
 import itertools
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,10 @@ from .carving import FreeSpaceMap, maps_from_state, maps_state
 from .pieces import Piece, _f64, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
+
+#: One worker thread for the free-space maps (see update); PARALLEL_MAP = False keeps them inline.
+_BACKGROUND = ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-map")
+PARALLEL_MAP = True
 
 #: Seen-through points are cut only in runs at least this long (single points may be noise).
 CARVE_RUN = 3
@@ -116,6 +121,9 @@ class CrossSectionModel:
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
         t0 = time.perf_counter()
+        # The free-space map needs only the view: its numba pass (which frees the GIL) runs on the
+        # other core while this one extracts and fuses.
+        free_map = _BACKGROUND.submit(FreeSpaceMap.from_view, view) if PARALLEL_MAP else None
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
@@ -139,7 +147,7 @@ class CrossSectionModel:
             return added, new_len
 
         results = [fuse_plane(k) for k in new_by_plane]
-        free = FreeSpaceMap.from_view(view)
+        free = free_map.result() if free_map is not None else FreeSpaceMap.from_view(view)
         if free is not None:
             self._free.append(free)
         self._carve()
@@ -149,7 +157,7 @@ class CrossSectionModel:
         self.views.append(view.name)
         self._mesh = None
         t2 = time.perf_counter()
-        closed = max(gaps_before - len(self.gaps()), 0)
+        closed = max(gaps_before - len(self.gaps()), 0)  # (also fills the gap cache for completeness)
         return UpdateSummary(view.name, False, t1 - t0, t2 - t1, added, new_len, closed, self.completeness)
 
     # -- state (for the database) ------------------------------------------------------
@@ -299,7 +307,7 @@ class CrossSectionModel:
         tails = np.array([p.pts[-1] for p in opened], float)
         heads = np.array([p.pts[0] for p in opened], float)
         cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = linear_sum_assignment(cost) if len(opened) > 1 else ([0], [0])
         pl = self.planes[k]
         return [Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
                     (opened[a].tail or "missing", opened[b].head or "missing")) for a, b in zip(rows, cols)]
