@@ -117,13 +117,20 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        key = self.view_hash(view)
+        t0 = time.perf_counter()
+        # The content hash and the free-space map need only the view: hashlib and the map's numba
+        # pass free the GIL, so they run on the other core while this one extracts (a repeated
+        # view costs one wasted extraction) and fuses.
+        if PARALLEL_MAP:
+            hashed = _BACKGROUND.submit(self.view_hash, view)
+            free_map = _BACKGROUND.submit(FreeSpaceMap.from_view, view)
+            if sections is None:
+                sections = extract_sections(view, self.planes)
+            key = hashed.result()
+        else:
+            key, free_map = self.view_hash(view), None
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
-        t0 = time.perf_counter()
-        # The free-space map needs only the view: its numba pass (which frees the GIL) runs on the
-        # other core while this one extracts and fuses.
-        free_map = _BACKGROUND.submit(FreeSpaceMap.from_view, view) if PARALLEL_MAP else None
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
