@@ -29,6 +29,9 @@ PARALLEL_MAP = True
 
 #: Seen-through points are cut only in runs at least this long (single points may be noise).
 CARVE_RUN = 3
+#: Carving tolerance: 3 position sigmas plus this many footprints (two views' samples of one
+#: surface lie a footprint or two apart, more where they were registered a little apart).
+CARVE_FP = 2.0
 
 
 @dataclass(frozen=True)
@@ -241,7 +244,7 @@ class CrossSectionModel:
         else:
             pts = np.einsum("ni,nij->nj", q, uv[plane_of]) + origins[plane_of]
         tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
-            + 2.0 * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
+            + CARVE_FP * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
         seen = np.zeros(len(pts), bool)
         for fmap in self._free:
             seen |= fmap.seen_through(pts, tol)
