@@ -1,7 +1,6 @@
 """Range-image files: lossless round trips and damaged files."""
 
 import json
-import zipfile
 
 import numpy as np
 import pytest

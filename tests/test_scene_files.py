@@ -1,6 +1,5 @@
 """Scene files: the seed example as written, the schema's options, and every kind of mistake."""
 
-import copy
 import tomllib
 from pathlib import Path
 

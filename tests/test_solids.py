@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 import crossview as cv
-from crossview.scene import solids as S
 
 PI = np.pi
 

@@ -6,7 +6,6 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 EXAMPLE = """example:
   crossview fuse examples/seed.toml --planes z:0.25:59.75:0.5 -o out

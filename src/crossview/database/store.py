@@ -223,7 +223,6 @@ class ModelDatabase:
 
     def stored_view(self, seq: int) -> RangeImage:
         """The range image of view ``seq``, from its stored bytes or its referenced file (hash checked)."""
-        from ..rangeimage import load_view
 
         row = self._conn.execute("SELECT ranges, source_path, source_hash FROM views WHERE seq = ?",
                                  (int(seq),)).fetchone()

@@ -14,6 +14,7 @@ nearest range of each bin and its neighbours, rounded towards the sensor),
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,9 +22,15 @@ from numba import njit
 from scipy import ndimage
 
 from ..rangeimage import RangeImage
+from .pieces import Piece
 
-__all__ = ["FreeSpaceMap"]
+__all__ = ["FreeSpaceMap", "carve"]
 
+#: Seen-through points are cut only in runs at least this long (single points may be noise).
+CARVE_RUN = 3
+#: Carving tolerance: 3 position sigmas plus this many footprints (two views' samples of one
+#: surface lie a footprint or two apart, more where they were registered a little apart).
+CARVE_FP = 2.0
 #: Bins per axis at most (and at most half the view's pixels per axis).
 MAX_BINS = 256
 #: Views whose beams spread wider than this from their mean direction leave no map (cosine).
@@ -105,16 +112,6 @@ class FreeSpaceMap:
         pts = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
         tol = np.ascontiguousarray(np.broadcast_to(np.asarray(tolerance, np.float64), (len(pts),)))
         return _seen_through(pts, tol, self.origin, self.axes, self.lo, self.step, self.r0, self.scale, self.q)
-        g = loc[front, :2] / loc[front, 2:3]
-        idx = np.floor((g - self.lo) / self.step).astype(np.int64)
-        nu, nv = self.q.shape
-        inside = (idx[:, 0] >= 0) & (idx[:, 0] < nu) & (idx[:, 1] >= 0) & (idx[:, 1] < nv)
-        q = np.full(len(g), _NONE)
-        q[inside] = self.q[idx[inside, 0], idx[inside, 1]]
-        surface = np.where(q == _NONE, -np.inf, self.r0 + q.astype(np.float64) * self.scale)
-        tol = np.broadcast_to(np.asarray(tolerance, float), (len(d),))[front]
-        out[front] = r[front] < surface - tol
-        return out
 
 
 def maps_state(maps: list) -> dict:
@@ -229,4 +226,81 @@ def _seen_through(pts, tol, origin, axes, lo, step, r0, scale, q):
         if b == 65535:
             continue
         out[i] = r < r0 + b * scale - tol[i]
+    return out
+
+
+def carve(pieces: list, planes, maps: list) -> tuple[dict, int]:
+    """Cut out of every open piece the stretches some view saw through: at least CARVE_RUN
+    points in a row, each more than its tolerance (3 sigma + CARVE_FP footprints) in front of a
+    surface a view measured along the same beam; a fragment seen through everywhere goes whole.
+    Closed loops are kept (every view agreed with them).
+
+    Parameters: ``pieces`` per plane (lists of Piece), the plane family, the views' maps.
+    Returns ({plane: its new list of pieces} for the planes cut, points removed).
+    """
+    if not maps:
+        return {}, 0
+    opened = [(k, i, p) for k, ps in enumerate(pieces) for i, p in enumerate(ps) if not p.closed]
+    if not opened:
+        return {}, 0
+    # every open point of every plane against each map at once
+    offsets = np.array([0, *itertools.accumulate(len(p) for _, _, p in opened)], np.int64)
+    q = np.concatenate([p.pts for _, _, p in opened]).astype(np.float64)
+    plane_of = np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets))
+    uv = np.stack([pl._uv for pl in planes])
+    origins = np.stack([pl.origin for pl in planes])
+    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
+        pts = q @ uv[0] + origins[plane_of]
+    else:
+        pts = np.einsum("ni,nij->nj", q, uv[plane_of]) + origins[plane_of]
+    tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
+        + CARVE_FP * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
+    seen = np.zeros(len(pts), bool)
+    for fmap in maps:
+        seen |= fmap.seen_through(pts, tol)
+    cuts = {}
+    for j in np.flatnonzero(np.add.reduceat(seen, offsets[:-1])):  # only pieces with a seen point
+        (k, i, p), a, b = opened[j], offsets[j], offsets[j + 1]
+        s = _long_runs(seen[a:b], CARVE_RUN)
+        if s.any():
+            cuts.setdefault(k, {})[i] = s
+    removed = 0
+    out = {}
+    for k, by_piece in cuts.items():
+        kept = []
+        for i, p in enumerate(pieces[k]):
+            if i in by_piece:
+                removed += int(by_piece[i].sum())
+                kept.extend(_split_unseen(p, by_piece[i]))
+            else:
+                kept.append(p)
+        out[k] = kept
+    return out, removed
+
+
+def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
+    """``flags`` with runs of True shorter than ``n`` cleared (unless the run is all of them:
+    a fragment of a few points seen through everywhere goes too)."""
+    f = np.asarray(flags, bool)
+    if f.all():
+        return f.copy()
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], f.astype(np.int8), [0]])))
+    out = np.zeros_like(f)
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= n:
+            out[a:b] = True
+    return out
+
+
+def _split_unseen(p: Piece, seen: np.ndarray) -> list:
+    """The runs of open piece ``p`` outside ``seen``, as open pieces of CARVE_RUN points or more."""
+    keep = ~seen
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a >= CARVE_RUN:  # shorter remnants between carved stretches are noise as well
+            q = p.sub(int(a), int(b))
+            q.head = q.head or "missing"
+            q.tail = q.tail or "missing"
+            out.append(q)
     return out

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import itertools
-import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -15,10 +13,10 @@ from scipy.optimize import linear_sum_assignment
 from ..errors import InputError
 from ..rangeimage import RangeImage
 from ..sections import Curve, Sections, extract_sections
-from ..sections.planes import PlaneFamily
 from ..sections.extract import _as_family
-from ._kernels import median, observation_weights
-from .carving import FreeSpaceMap, maps_from_state, maps_state
+from ._kernels import median
+from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
+from .observe import observations, range_sigma
 from .pieces import Piece, _f64, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
@@ -27,11 +25,6 @@ __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 _BACKGROUND = ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-map")
 PARALLEL_MAP = True
 
-#: Seen-through points are cut only in runs at least this long (single points may be noise).
-CARVE_RUN = 3
-#: Carving tolerance: 3 position sigmas plus this many footprints (two views' samples of one
-#: surface lie a footprint or two apart, more where they were registered a little apart).
-CARVE_FP = 2.0
 
 
 @dataclass(frozen=True)
@@ -137,11 +130,11 @@ class CrossSectionModel:
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
-        sigma_r = _range_sigma(view)
+        sigma_r = range_sigma(view)
         gaps_before = len(self.gaps())
         step = view.device.angular_step()
 
-        new_by_plane = _observations(sections, self.planes, view, step, sigma_r)
+        new_by_plane = observations(sections, self.planes, view, step, sigma_r)
 
         def fuse_plane(k):
             pieces = self._pieces[k]
@@ -223,47 +216,10 @@ class CrossSectionModel:
         return model
 
     def _carve(self) -> int:
-        """Cut out of every open piece the stretches some view saw through: at least CARVE_RUN
-        points in a row, each more than its tolerance in front of a surface another view measured
-        along the same beam. What is left of a piece stays, as open pieces. Closed loops are kept.
-        Returns the points removed.
-        """
-        if not self._free:
-            return 0
-        opened = [(k, i, p) for k, ps in enumerate(self._pieces) for i, p in enumerate(ps) if not p.closed]
-        if not opened:
-            return 0
-        # every open point of every plane against each map at once
-        offsets = np.array([0, *itertools.accumulate(len(p) for _, _, p in opened)], np.int64)
-        q = np.concatenate([p.pts for _, _, p in opened]).astype(np.float64)
-        plane_of = np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets))
-        uv = np.stack([pl._uv for pl in self.planes])
-        origins = np.stack([pl.origin for pl in self.planes])
-        if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
-            pts = q @ uv[0] + origins[plane_of]
-        else:
-            pts = np.einsum("ni,nij->nj", q, uv[plane_of]) + origins[plane_of]
-        tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
-            + CARVE_FP * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
-        seen = np.zeros(len(pts), bool)
-        for fmap in self._free:
-            seen |= fmap.seen_through(pts, tol)
-        cuts = {}
-        for j in np.flatnonzero(np.add.reduceat(seen, offsets[:-1])):  # only pieces with a seen point
-            (k, i, p), a, b = opened[j], offsets[j], offsets[j + 1]
-            s = _long_runs(seen[a:b], CARVE_RUN)
-            if s.any():
-                cuts.setdefault(k, {})[i] = s
-        removed = 0
-        for k, by_piece in cuts.items():
-            out = []
-            for i, p in enumerate(self._pieces[k]):
-                if i in by_piece:
-                    removed += int(by_piece[i].sum())
-                    out.extend(_split_unseen(p, by_piece[i]))
-                else:
-                    out.append(p)
-            # what carving leaves beside a loop is absorbed like any fragment running alongside it
+        """Cut out of the open pieces what some view saw through (carving.carve); what is left
+        beside a loop is absorbed like any fragment running alongside it. Returns the points cut."""
+        cut, removed = carve(self._pieces, self.planes, self._free)
+        for k, out in cut.items():
             self._pieces[k] = [q.compact(0.25 * float(median(_f64(q.sig))))
                                for q in absorb_alongside_loops(close_small_gaps(out))]
             self._gaps.pop(k, None)
@@ -448,102 +404,3 @@ def _integrate(z, values):
     order = np.argsort(z)
     z, v = z[order], v[order]
     return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(z)))
-
-
-def _range_sigma(view: RangeImage) -> float:
-    n = view.noise
-    if n is None:
-        return 0.0
-    # a typical range for the proportional term: every 7th row and column is plenty
-    sample = view.ranges[::7, ::7]
-    r = float(np.nanmedian(sample)) if np.isfinite(sample).any() else 0.0
-    return float(n.sigma + n.sigma_proportional * r + n.quantization / math.sqrt(12.0))
-
-
-def _observations(sections: Sections, planes, view: RangeImage, step: float, sigma_r: float) -> dict:
-    """Each plane's new curves (two points or more) as pieces with per-point footprint,
-    position sigma and weight: {plane: [Piece, ...]}, all computed in one pass."""
-    curves = [(k, c) for k in range(len(planes)) for c in sections[k] if len(c) >= 2]
-    if not curves:
-        return {}
-    offsets = np.array([0, *itertools.accumulate(len(c) for _, c in curves)], np.int64)
-    q = np.concatenate([c.points2d for _, c in curves])
-    # in-plane components of each point's beam, each with its own plane's axes
-    uv = np.stack([planes[k]._uv for k in range(len(planes))])
-    rel = np.concatenate([c.points for _, c in curves]) - view.pose.translation
-    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
-        beam = rel @ uv[0].T
-    else:
-        beam = np.einsum("nj,nij->ni", rel, uv[np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))])
-    fp, sig, w, leaps = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
-                                            np.array([not c.closed for _, c in curves]), float(step),
-                                            float(sigma_r), _LEAP)
-    out: dict[int, list] = {}
-    for (k, c), a, b, n_leaps in zip(curves, offsets[:-1], offsets[1:], leaps):
-        head, tail = c.end_reasons if c.end_reasons else ("", "")
-        p = Piece(q[a:b], w[a:b], fp[a:b], sig[a:b], c.closed, head, tail)
-        out.setdefault(k, []).extend(_split_at_leaps(p) if n_leaps else [p])
-    return out
-
-
-#: tan(85 deg): a surface seen at a steeper incidence than this is taken as a depth edge (the
-#: extraction's jump-edge rule, docs/sections.md).
-_LEAP = float(np.tan(np.radians(85.0)))
-
-
-def _split_at_leaps(p: Piece) -> list:
-    """Cut an observation where one segment is longer than a surface at 85 degrees incidence
-    makes between two beams (tan 85 x footprint): a depth edge the range test let through, a
-    curve bridging the gap between two thin parts (the bunny's ears) seen edge on."""
-    q = np.asarray(p.pts, float)
-    if len(q) < 2:
-        return []
-    seg = np.linalg.norm(np.diff(np.vstack([q, q[:1]]) if p.closed else q, axis=0), axis=1)
-    fp = np.asarray(p.fp, float)
-    reach = _LEAP * np.maximum(fp, np.roll(fp, -1))[:len(seg)]
-    leaps = np.flatnonzero(seg > reach)
-    if not len(leaps):
-        return [p]
-    if p.closed:  # open the loop after its first leap
-        s = int(leaps[0]) + 1
-        p = Piece(np.roll(p.pts, -s, axis=0), np.roll(p.w, -s), np.roll(p.fp, -s), np.roll(p.sig, -s), False,
-                  "jump", "jump")
-        leaps = (leaps[1:] - s) % len(q)
-        leaps = np.sort(leaps[leaps < len(q) - 1])
-    bounds = np.concatenate([[0], leaps + 1, [len(p)]])
-    out = []
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        if b - a >= 2:
-            part = p.sub(int(a), int(b))
-            part.head = part.head if a == 0 else "jump"
-            part.tail = part.tail if b == len(p) else "jump"
-            out.append(part)
-    return out
-
-
-def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
-    """``flags`` with runs of True shorter than ``n`` cleared (unless the run is all of them:
-    a fragment of a few points seen through everywhere goes too)."""
-    f = np.asarray(flags, bool)
-    if f.all():
-        return f.copy()
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], f.astype(np.int8), [0]])))
-    out = np.zeros_like(f)
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a >= n:
-            out[a:b] = True
-    return out
-
-
-def _split_unseen(p: Piece, seen: np.ndarray) -> list:
-    """The runs of open piece ``p`` outside ``seen``, as open pieces of CARVE_RUN points or more."""
-    keep = ~seen
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
-    out = []
-    for a, b in zip(edges[::2], edges[1::2]):
-        if b - a >= CARVE_RUN:  # shorter remnants between carved stretches are noise as well
-            q = p.sub(int(a), int(b))
-            q.head = q.head or "missing"
-            q.tail = q.tail or "missing"
-            out.append(q)
-    return out

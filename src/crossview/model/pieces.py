@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import any_far, median, merge_core, polyline_length
+from ._kernels import any_far, merge_core, polyline_length
 
 __all__ = ["Piece", "merge_curve", "close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
 

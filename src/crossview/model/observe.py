@@ -1,0 +1,86 @@
+"""New observations: a view's curve sections as pieces with footprint, position sigma and weight."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from ..rangeimage import RangeImage
+from ..sections import Sections
+from ._kernels import observation_weights
+from .pieces import Piece
+
+__all__ = ["observations", "range_sigma"]
+
+
+def range_sigma(view: RangeImage) -> float:
+    n = view.noise
+    if n is None:
+        return 0.0
+    # a typical range for the proportional term: every 7th row and column is plenty
+    sample = view.ranges[::7, ::7]
+    r = float(np.nanmedian(sample)) if np.isfinite(sample).any() else 0.0
+    return float(n.sigma + n.sigma_proportional * r + n.quantization / math.sqrt(12.0))
+
+
+def observations(sections: Sections, planes, view: RangeImage, step: float, sigma_r: float) -> dict:
+    """Each plane's new curves (two points or more) as pieces with per-point footprint,
+    position sigma and weight: {plane: [Piece, ...]}, all computed in one pass."""
+    curves = [(k, c) for k in range(len(planes)) for c in sections[k] if len(c) >= 2]
+    if not curves:
+        return {}
+    offsets = np.array([0, *itertools.accumulate(len(c) for _, c in curves)], np.int64)
+    q = np.concatenate([c.points2d for _, c in curves])
+    # in-plane components of each point's beam, each with its own plane's axes
+    uv = np.stack([planes[k]._uv for k in range(len(planes))])
+    rel = np.concatenate([c.points for _, c in curves]) - view.pose.translation
+    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
+        beam = rel @ uv[0].T
+    else:
+        beam = np.einsum("nj,nij->ni", rel, uv[np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))])
+    fp, sig, w, leaps = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
+                                            np.array([not c.closed for _, c in curves]), float(step),
+                                            float(sigma_r), _LEAP)
+    out: dict[int, list] = {}
+    for (k, c), a, b, n_leaps in zip(curves, offsets[:-1], offsets[1:], leaps):
+        head, tail = c.end_reasons if c.end_reasons else ("", "")
+        p = Piece(q[a:b], w[a:b], fp[a:b], sig[a:b], c.closed, head, tail)
+        out.setdefault(k, []).extend(_split_at_leaps(p) if n_leaps else [p])
+    return out
+
+
+#: tan(85 deg): a surface seen at a steeper incidence than this is taken as a depth edge (the
+#: extraction's jump-edge rule, docs/sections.md).
+_LEAP = float(np.tan(np.radians(85.0)))
+
+
+def _split_at_leaps(p: Piece) -> list:
+    """Cut an observation where one segment is longer than a surface at 85 degrees incidence
+    makes between two beams (tan 85 x footprint): a depth edge the range test let through, a
+    curve bridging the gap between two thin parts (the bunny's ears) seen edge on."""
+    q = np.asarray(p.pts, float)
+    if len(q) < 2:
+        return []
+    seg = np.linalg.norm(np.diff(np.vstack([q, q[:1]]) if p.closed else q, axis=0), axis=1)
+    fp = np.asarray(p.fp, float)
+    reach = _LEAP * np.maximum(fp, np.roll(fp, -1))[:len(seg)]
+    leaps = np.flatnonzero(seg > reach)
+    if not len(leaps):
+        return [p]
+    if p.closed:  # open the loop after its first leap
+        s = int(leaps[0]) + 1
+        p = Piece(np.roll(p.pts, -s, axis=0), np.roll(p.w, -s), np.roll(p.fp, -s), np.roll(p.sig, -s), False,
+                  "jump", "jump")
+        leaps = (leaps[1:] - s) % len(q)
+        leaps = np.sort(leaps[leaps < len(q) - 1])
+    bounds = np.concatenate([[0], leaps + 1, [len(p)]])
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if b - a >= 2:
+            part = p.sub(int(a), int(b))
+            part.head = part.head if a == 0 else "jump"
+            part.tail = part.tail if b == len(p) else "jump"
+            out.append(part)
+    return out
