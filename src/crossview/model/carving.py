@@ -14,6 +14,7 @@ nearest range of each bin and its neighbours, rounded towards the sensor),
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -70,29 +71,16 @@ class FreeSpaceMap:
     @classmethod
     def from_view(cls, view: RangeImage) -> "FreeSpaceMap | None":
         """The map of one view, or None when its beams spread too wide for one gnomonic grid."""
-        R = np.ascontiguousarray(view.pose.rotation, np.float64)
-        dirs = np.ascontiguousarray(view.device.directions(), np.float64)
-        ranges = np.ascontiguousarray(view.ranges, np.float32)
-        # world-frame mean beam of the valid pixels, and the spread of the beams about it
-        # the mean beam and the bounds from every 3rd row and column (pixels beyond the bounds
-        # fall into the edge bins, which only makes those bins nearer: conservative)
-        a_dev, count, cos_min = _mean_beam(ranges[::3, ::3], dirs[::3, ::3])
-        if count < 16:
+        bins = _device_bins(view.device)
+        if bins is None:
             return None
-        a = R @ a_dev
-        if cos_min < MIN_COS:
-            return None
-        # the map's frame turns with the view (a rigid motion of view and points changes nothing)
-        e1 = next(x - (x @ a) * a for x in (R[:, 0], R[:, 1]) if np.linalg.norm(x - (x @ a) * a) > 0.1)
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(a, e1)
-        axes_dev = np.vstack([e1, e2, a]) @ R  # the same axes in the device frame
-        lo, hi = _gnomonic_bounds(ranges[::3, ::3], dirs[::3, ::3], axes_dev)
-        # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)
-        px = max(view.device.angular_step(), 1e-9)
-        n = np.clip(np.ceil((hi - lo) / (2.0 * px)), 8, MAX_BINS).astype(np.int64)
-        step = np.maximum((hi - lo) / n, 1e-12)
-        near, r_lo, r_hi = _bin_nearest(ranges, dirs, axes_dev, lo, step, int(n[0]), int(n[1]))
+        axes_dev, lo, step, n, index = bins
+        R = np.asarray(view.pose.rotation, np.float64)
+        near, r_lo, r_hi = _bin_nearest(np.ascontiguousarray(view.ranges, np.float32).reshape(-1), index,
+                                        int(n[0]) * int(n[1]))
+        if not np.isfinite(r_lo):
+            return None  # no return at all: no evidence
+        near = near.reshape(int(n[0]), int(n[1]))
         empty = ~np.isfinite(near)
         # The nearest of each bin and its neighbours: a contour point lies between two adjacent
         # pixels, which may fall in neighbouring bins, and across a depth edge a nearer surface
@@ -102,8 +90,8 @@ class FreeSpaceMap:
         scale = max((float(r_hi) - r0) / 65534.0, 1e-12)
         q = np.floor((near - r0) / scale)  # rounded towards the sensor: never claims more free space
         q = np.where(empty | ~np.isfinite(q), _NONE, np.clip(q, 0, 65534)).astype(np.uint16)
-        return cls(np.asarray(view.pose.translation, float).copy(), np.vstack([e1, e2, a]), lo, step, r0, scale,
-                   q)
+        # the map's frame turns with the view (a rigid motion of view and points changes nothing)
+        return cls(np.asarray(view.pose.translation, float).copy(), axes_dev @ R.T, lo, step, r0, scale, q)
 
     def seen_through(self, points: np.ndarray, tolerance) -> np.ndarray:
         """Which ``points`` (N, 3) lie more than ``tolerance`` (model units; scalar or (N,)) in
@@ -136,71 +124,55 @@ def maps_from_state(state) -> list:
     return out
 
 
-@njit(cache=True, nogil=True)
-def _mean_beam(ranges, dirs):
-    """Normalised mean device-frame beam of the valid pixels, their count, and the smallest
-    cosine between a valid beam and that mean."""
-    H, W = ranges.shape
-    s = np.zeros(3)
-    count = 0
-    for i in range(H):
-        for j in range(W):
-            if np.isfinite(ranges[i, j]):
-                for c in range(3):
-                    s[c] += dirs[i, j, c]
-                count += 1
-    norm = np.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2)
-    if count == 0 or norm == 0:
-        return s, 0, -1.0
-    s /= norm
-    cmin = 1.0
-    for i in range(H):
-        for j in range(W):
-            if np.isfinite(ranges[i, j]):
-                cmin = min(cmin, dirs[i, j, 0] * s[0] + dirs[i, j, 1] * s[1] + dirs[i, j, 2] * s[2])
-    return s, count, cmin
+@functools.lru_cache(maxsize=8)
+def _device_bins(device):
+    """Each pixel's gnomonic bin for one device (devices are immutable; views share them).
+
+    The map's axes in the device frame: a = the mean beam, e1 = the device's x axis made
+    perpendicular to it, e2 = a x e1. Returns (axes (3, 3) rows e1, e2, a; lo (2,); step (2,);
+    n (2,) bins; index (H * W,) int32 flat bin of each pixel, -1 where the device has no beam),
+    or None when the beams spread more than MIN_COS allows.
+    """
+    d = np.asarray(device.directions(), np.float64).reshape(-1, 3)
+    ok = np.isfinite(d).all(axis=1)
+    if ok.sum() < 16:
+        return None
+    a = d[ok].mean(axis=0)
+    a /= np.linalg.norm(a)
+    if (d[ok] @ a).min() < MIN_COS:
+        return None
+    e1 = next(x - (x @ a) * a for x in np.eye(3) if np.linalg.norm(x - (x @ a) * a) > 0.1)
+    e1 /= np.linalg.norm(e1)
+    axes = np.vstack([e1, np.cross(a, e1), a])
+    loc = d[ok] @ axes.T
+    g = loc[:, :2] / loc[:, 2:3]
+    lo, hi = g.min(axis=0), g.max(axis=0)
+    # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)
+    px = max(device.angular_step(), 1e-9)
+    n = np.clip(np.ceil((hi - lo) / (2.0 * px)), 8, MAX_BINS).astype(np.int64)
+    step = np.maximum((hi - lo) / n, 1e-12)
+    ij = np.minimum(((g - lo) / step).astype(np.int64), n - 1)
+    index = np.full(len(d), -1, np.int32)
+    index[ok] = (ij[:, 0] * n[1] + ij[:, 1]).astype(np.int32)
+    return axes, lo, step, n, index
 
 
 @njit(cache=True, nogil=True)
-def _gnomonic_bounds(ranges, dirs, axes):
-    H, W = ranges.shape
-    lo = np.full(2, np.inf)
-    hi = np.full(2, -np.inf)
-    for i in range(H):
-        for j in range(W):
-            r = ranges[i, j]
-            if not np.isfinite(r):
-                continue
-            da = dirs[i, j, 0] * axes[2, 0] + dirs[i, j, 1] * axes[2, 1] + dirs[i, j, 2] * axes[2, 2]
-            for c in range(2):
-                g = (dirs[i, j, 0] * axes[c, 0] + dirs[i, j, 1] * axes[c, 1] + dirs[i, j, 2] * axes[c, 2]) / da
-                lo[c] = min(lo[c], g)
-                hi[c] = max(hi[c], g)
-    return lo, hi
-
-
-@njit(cache=True, nogil=True)
-def _bin_nearest(ranges, dirs, axes, lo, step, nu, nv):
-    """The nearest range of the valid pixels in each gnomonic bin (inf where none), and the
-    smallest and largest range."""
-    H, W = ranges.shape
-    near = np.full((nu, nv), np.inf)
+def _bin_nearest(ranges, index, size):
+    """The nearest range of the valid pixels in each bin (inf where none), and the smallest
+    and largest range."""
+    near = np.full(size, np.inf)
     r_lo = np.inf
     r_hi = -np.inf
-    for i in range(H):
-        for j in range(W):
-            r = ranges[i, j]
-            if not np.isfinite(r):
-                continue
-            da = dirs[i, j, 0] * axes[2, 0] + dirs[i, j, 1] * axes[2, 1] + dirs[i, j, 2] * axes[2, 2]
-            gu = (dirs[i, j, 0] * axes[0, 0] + dirs[i, j, 1] * axes[0, 1] + dirs[i, j, 2] * axes[0, 2]) / da
-            gv = (dirs[i, j, 0] * axes[1, 0] + dirs[i, j, 1] * axes[1, 1] + dirs[i, j, 2] * axes[1, 2]) / da
-            u = min(max(np.int64((gu - lo[0]) / step[0]), 0), nu - 1)
-            v = min(max(np.int64((gv - lo[1]) / step[1]), 0), nv - 1)
-            if r < near[u, v]:
-                near[u, v] = r
-            r_lo = min(r_lo, r)
-            r_hi = max(r_hi, r)
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        b = index[i]
+        if b < 0 or not np.isfinite(r):
+            continue
+        if r < near[b]:
+            near[b] = r
+        r_lo = min(r_lo, r)
+        r_hi = max(r_hi, r)
     return near, r_lo, r_hi
 
 
