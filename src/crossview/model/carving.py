@@ -6,8 +6,8 @@ is not on the object (mixed pixels at silhouettes, stray returns, a badly
 registered scan): the model drops it (:meth:`CrossSectionModel.update`).
 
 Each fused view leaves a small :class:`FreeSpaceMap`: its ranges binned by beam
-direction on a gnomonic grid about the view's mean direction (the same for any
-device, grids of real scanners included), conservative at every step (the
+direction on a gnomonic grid about the device's mean beam (the same for any
+device, grids of real scanners included; each pixel's bin is computed once per device), conservative at every step (the
 nearest range of each bin and its neighbours, rounded towards the sensor),
 16 bits per bin.
 """
@@ -81,6 +81,11 @@ class FreeSpaceMap:
         if not np.isfinite(r_lo):
             return None  # no return at all: no evidence
         near = near.reshape(int(n[0]), int(n[1]))
+        # keep the box of bins that hold a return (a view rarely fills its device's field)
+        rows = np.flatnonzero(np.isfinite(near).any(axis=1))
+        cols = np.flatnonzero(np.isfinite(near).any(axis=0))
+        near = near[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+        lo = lo + np.array([rows[0], cols[0]]) * step
         empty = ~np.isfinite(near)
         # The nearest of each bin and its neighbours: a contour point lies between two adjacent
         # pixels, which may fall in neighbouring bins, and across a depth edge a nearer surface
