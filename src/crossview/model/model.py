@@ -14,10 +14,9 @@ from ..errors import InputError
 from ..rangeimage import RangeImage
 from ..sections import Curve, Sections, extract_sections
 from ..sections.extract import _as_family
-from ._kernels import median
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
 from .observe import observations, range_sigma
-from .pieces import Piece, _f64, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
+from .pieces import Piece, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
@@ -145,7 +144,7 @@ class CrossSectionModel:
                 added += len(new)
             # Loops keep the vertices that matter to a quarter of their position sigma.
             pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
-            self._pieces[k] = [p.compact(0.25 * float(median(_f64(p.sig)))) for p in pieces]
+            self._pieces[k] = [p.compact() for p in pieces]
             self._gaps.pop(k, None)
             return added, new_len
 
@@ -220,8 +219,7 @@ class CrossSectionModel:
         beside a loop is absorbed like any fragment running alongside it. Returns the points cut."""
         cut, removed = carve(self._pieces, self.planes, self._free)
         for k, out in cut.items():
-            self._pieces[k] = [q.compact(0.25 * float(median(_f64(q.sig))))
-                               for q in absorb_alongside_loops(close_small_gaps(out))]
+            self._pieces[k] = [q.compact() for q in absorb_alongside_loops(close_small_gaps(out))]
             self._gaps.pop(k, None)
         return removed
 

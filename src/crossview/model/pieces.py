@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import any_far, merge_core, polyline_length
+from ._kernels import any_far, median, merge_core, polyline_length
 
 __all__ = ["Piece", "merge_curve", "close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
 
@@ -47,7 +47,7 @@ class Piece:
     float16 footprints and sigmas).
     """
 
-    __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail")
+    __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail", "simplified")
 
     def __init__(self, pts, w, fp, sig=None, closed=False, head="missing", tail="missing"):
         self.pts = np.asarray(pts)
@@ -58,26 +58,33 @@ class Piece:
         self.closed = bool(closed)
         self.head = head  # end reason at the first point
         self.tail = tail  # end reason at the last point
+        # its vertices were simplified and none added since (folds only move them)
+        self.simplified = False
 
     @property
     def nbytes(self) -> int:
         return self.pts.nbytes + self.w.nbytes + self.fp.nbytes + self.sig.nbytes
 
-    def compact(self, tolerance: float = 0.0) -> "Piece":
-        """Store in float32/float16, first dropping vertices within ``tolerance`` of the polyline
-        through the others (Douglas-Peucker; an open piece keeps its end points as measured)."""
+    def compact(self, tolerance: float | None = None) -> "Piece":
+        """Store in float32/float16, first dropping vertices within ``tolerance`` (default a
+        quarter of the median position sigma) of the polyline through the others
+        (Douglas-Peucker; an open piece keeps its end points as measured). A piece simplified
+        before and only folded since (no new vertices) is not simplified again."""
         pts, w, fp = self.pts, self.w, self.fp
         if pts.dtype == np.float32 and w.dtype == np.float32:
             return self  # untouched since it was last compacted
-        if tolerance > 0 and len(pts) > (8 if self.closed else 3 * _END_KEEP):
-            keep = _simplify(pts, tolerance, self.closed)
-            pts, w, fp, sig = pts[keep], w[keep], fp[keep], self.sig[keep]
-        else:
-            sig = self.sig
+        sig = self.sig
+        if not self.simplified and len(pts) > (8 if self.closed else 3 * _END_KEEP):
+            if tolerance is None:
+                tolerance = 0.25 * float(median(_f64(sig)))
+            if tolerance > 0:
+                keep = _simplify(pts, tolerance, self.closed)
+                pts, w, fp, sig = pts[keep], w[keep], fp[keep], sig[keep]
         self.pts = np.ascontiguousarray(pts, np.float32)
         self.w = np.ascontiguousarray(w, np.float32)
         self.fp = np.ascontiguousarray(fp, np.float16)
         self.sig = np.ascontiguousarray(sig, np.float16)
+        self.simplified = True
         return self
 
     def __len__(self):
