@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +18,6 @@ from .observe import observations, range_sigma
 from .pieces import Piece, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
-
-#: One worker thread for the free-space maps (see update); PARALLEL_MAP = False keeps them inline.
-_BACKGROUND = ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-map")
-PARALLEL_MAP = True
 
 
 
@@ -112,20 +107,10 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        t0 = time.perf_counter()
-        # The content hash and the free-space map need only the view: hashlib and the map's numba
-        # pass free the GIL, so they run on the other core while this one extracts (a repeated
-        # view costs one wasted extraction) and fuses.
-        if PARALLEL_MAP:
-            hashed = _BACKGROUND.submit(self.view_hash, view)
-            free_map = _BACKGROUND.submit(FreeSpaceMap.from_view, view)
-            if sections is None:
-                sections = extract_sections(view, self.planes)
-            key = hashed.result()
-        else:
-            key, free_map = self.view_hash(view), None
+        key = self.view_hash(view)
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        t0 = time.perf_counter()
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
@@ -149,7 +134,7 @@ class CrossSectionModel:
             return added, new_len
 
         results = [fuse_plane(k) for k in new_by_plane]
-        free = free_map.result() if free_map is not None else FreeSpaceMap.from_view(view)
+        free = FreeSpaceMap.from_view(view)
         if free is not None:
             self._free.append(free)
         self._carve()
