@@ -225,3 +225,25 @@ def test_bad_input(seed_views):
         model.update(other)
     with pytest.raises(cv.InputError, match="incomplete"):
         model.to_mesh()
+
+
+def test_observations_are_cut_at_leaps():
+    """A segment longer than tan(85 deg) footprints is a depth edge: the observation is cut there."""
+    from crossview.model.observe import _split_at_leaps
+    from crossview.model.pieces import Piece
+
+    x = np.r_[np.arange(10) * 0.1, 5.0 + np.arange(10) * 0.1]  # a 4 mm leap between 0.9 and 5.0
+    pts = np.column_stack([x, np.zeros_like(x)])
+    fp = np.full(len(x), 0.1)  # leap threshold 1.14 mm
+    parts = _split_at_leaps(Piece(pts, np.ones(len(x)), fp, None, False, "border", "missing"))
+    assert [len(p) for p in parts] == [10, 10]
+    assert (parts[0].head, parts[0].tail, parts[1].head, parts[1].tail) == ("border", "jump", "jump", "missing")
+    # a loop with one leap opens there, its ends at the leap
+    t = np.linspace(0, 1.5 * np.pi, 60, endpoint=False)
+    loop = np.column_stack([np.cos(t), np.sin(t)]) * 2.0  # 0.16 mm apart, a 2.8 mm closing chord
+    (opened,) = _split_at_leaps(Piece(loop, np.ones(60), np.full(60, 0.1), None, True, "", ""))
+    assert not opened.closed and len(opened) == 60 and (opened.head, opened.tail) == ("jump", "jump")
+    assert np.allclose(opened.pts[0], loop[0]) and np.allclose(opened.pts[-1], loop[-1])
+    # nothing to cut: the same piece back
+    whole = Piece(loop[:30], np.ones(30), np.full(30, 0.1), None, False, "jump", "jump")
+    assert _split_at_leaps(whole) == [whole]

@@ -7,9 +7,9 @@ registered scan): the model drops it (:meth:`CrossSectionModel.update`).
 
 Each fused view leaves a small :class:`FreeSpaceMap`: its ranges binned by beam
 direction on a gnomonic grid about the device's mean beam (the same for any
-device, grids of real scanners included; each pixel's bin is computed once per device), conservative at every step (the
-nearest range of each bin and its neighbours, rounded towards the sensor),
-16 bits per bin.
+device, grids of real scanners included; each pixel's bin is computed once per
+device), conservative at every step (the nearest range of each bin and its
+neighbours, rounded towards the sensor), 16 bits per bin.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ CARVE_RUN = 3
 #: Carving tolerance: 3 position sigmas plus this many footprints (two views' samples of one
 #: surface lie a footprint or two apart, more where they were registered a little apart).
 CARVE_FP = 2.0
-#: Bins per axis at most (and at most half the view's pixels per axis).
+#: Bins per axis at most (bins are about two pixels wide, fewer when this caps them).
 MAX_BINS = 256
 #: Views whose beams spread wider than this from their mean direction leave no map (cosine).
 MIN_COS = 0.2
@@ -48,7 +48,7 @@ class FreeSpaceMap:
     origin : (3,) float64, model units
         The beams' origin (the sensor) in the modeling frame.
     axes : (3, 3) float64
-        Rows e1, e2, a: the map's frame (a = the view's mean beam direction).
+        Rows e1, e2, a: the map's frame in the modeling frame (a = the device's mean beam).
     lo, step : (2,) float64
         Gnomonic coordinates (d.e1 / d.a, d.e2 / d.a) of bin (0, 0)'s corner, and bin size.
     r0, scale : float

@@ -16,6 +16,7 @@ __all__ = ["observations", "range_sigma"]
 
 
 def range_sigma(view: RangeImage) -> float:
+    """The view's range sigma (model units) from its noise model; 0 without one."""
     n = view.noise
     if n is None:
         return 0.0
