@@ -20,7 +20,6 @@ from .pieces import Piece, absorb_alongside_loops, absorb_redundant, close_small
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
 
-
 @dataclass(frozen=True)
 class Gap:
     """An unmeasured stretch of contour between the tail of one piece and the head of the next.
@@ -100,7 +99,8 @@ class CrossSectionModel:
         return h.hexdigest()
 
     def update(self, view: RangeImage, sections: Sections | None = None) -> UpdateSummary:
-        """Fuse one view: S_n = S_(n-1) OR s_n on every plane."""
+        """Fuse one view: S_n = S_(n-1) OR s_n on every plane; then the open pieces lose what
+        any fused view saw through (free-space carving, docs/model.md)."""
         if not isinstance(view, RangeImage):
             raise InputError(f"view: expected a RangeImage, got {type(view).__name__}")
         if self.units is None:
