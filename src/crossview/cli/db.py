@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
 import time
 from pathlib import Path
 
+from . import command_parser
+
 INFO_VERSION = 1
 
 
 def _parser(sub, name, help, description, example):
-    return sub.add_parser(name, help=help, description=description, epilog="example:\n  " + example,
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    return command_parser(sub, name, help, description, "example:\n  " + example)
 
 
 def register(sub) -> None:

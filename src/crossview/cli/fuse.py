@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -13,17 +12,17 @@ EXAMPLE = """example:
       out/view1-intensity.png, out/model-after-view1.png, ..., out/model.stl and out/report.json"""
 
 from .._files import MESH_TYPES
+from . import command_parser
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
-        "fuse",
-        help="build a cross-section model view by view (pictures, mesh, report)",
-        description="Fuse range images into a cross-section model on-line: after each view, write its "
-                    "intensity picture and a picture of the partial model (curves, gaps in red); at the end, "
-                    "the mesh and a report. A scene file (.toml) is simulated first.",
-        epilog=EXAMPLE,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = command_parser(
+        sub, "fuse",
+        "build a cross-section model view by view (pictures, mesh, report)",
+        "Fuse range images into a cross-section model on-line: after each view, write its "
+        "intensity picture and a picture of the partial model (curves, gaps in red); at the end, "
+        "the mesh and a report. A scene file (.toml) is simulated first.",
+        EXAMPLE,
     )
     p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEW",
                    help="a scene file (.toml, simulated), range-image files (.npz), PLY range grids or .conf files")

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
+
+from . import command_parser
 
 EXAMPLE = """example:
   crossview import ../shared/data/stanford-bunny/bun.conf -o bunny
@@ -13,11 +14,10 @@ READABLE = (".ply", ".conf", ".e57", ".png", ".tif", ".tiff", ".npz")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("import", help="convert scanner files to crossview range-image files",
-                       description="Read PLY range grids (Stanford / Cyberware layout or crossview's own), "
-                                   "Stanford .conf files (the scans they list, posed) and structured E57 scans, "
-                                   "and write one crossview range-image file (.npz) per scan.",
-                       epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = command_parser(sub, "import", "convert scanner files to crossview range-image files",
+                       "Read PLY range grids (Stanford / Cyberware layout or crossview's own), "
+                       "Stanford .conf files (the scans they list, posed) and structured E57 scans, "
+                       "and write one crossview range-image file (.npz) per scan.", EXAMPLE)
     p.add_argument("files", nargs="+", metavar="FILE", help="scanner files: .ply, .conf, .e57, depth .png/.tif (with a .json camera file)")
     p.add_argument("-o", "--output", metavar="DIR", required=True)
     p.add_argument("--units", metavar="UNIT", help="length unit of the files (default: metres for Stanford data)")

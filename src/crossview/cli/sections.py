@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
+
+from . import command_parser
 
 EXAMPLE = """example:
   crossview simulate examples/seed.toml -o out
@@ -13,13 +14,12 @@ EXAMPLE = """example:
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
-        "sections",
-        help="extract the curve sections of a range image on a plane family",
-        description="Find where the object's surface in one range image meets each plane of a family, in the "
-                    "device frame, and write the curves (modeling frame) as JSON.",
-        epilog=EXAMPLE,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = command_parser(
+        sub, "sections",
+        "extract the curve sections of a range image on a plane family",
+        "Find where the object's surface in one range image meets each plane of a family, in the "
+        "device frame, and write the curves (modeling frame) as JSON.",
+        EXAMPLE,
     )
     p.add_argument("view", metavar="VIEW", help="crossview range-image file (.npz)")
     p.add_argument("--planes", metavar="SPEC", required=True,

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 from ..errors import FileFormatError
+from . import command_parser
 
 EXAMPLE = """example:
   crossview simulate examples/seed.toml -o out --figures
@@ -16,13 +16,12 @@ EXAMPLE = """example:
 
 
 def register(sub) -> None:
-    p = sub.add_parser(
-        "simulate",
-        help="simulate the range images of a scene file",
-        description="Cast every sensor of a scene file against its solids (the r-buffer) and write one "
-                    "crossview range-image file (.npz) per sensor.",
-        epilog=EXAMPLE,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    p = command_parser(
+        sub, "simulate",
+        "simulate the range images of a scene file",
+        "Cast every sensor of a scene file against its solids (the r-buffer) and write one "
+        "crossview range-image file (.npz) per sensor.",
+        EXAMPLE,
     )
     p.add_argument("scene", metavar="SCENE.toml", help="scene file (see docs/scene-files.md)")
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder (created if missing)")
