@@ -255,15 +255,20 @@ def carve(pieces: list, planes, maps: list) -> tuple[dict, int]:
     return out, removed
 
 
+def _runs(flags: np.ndarray):
+    """(start, stop) of each run of True in ``flags``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(flags, np.int8), [0]])))
+    return zip(edges[::2], edges[1::2])
+
+
 def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
     """``flags`` with runs of True shorter than ``n`` cleared (unless the run is all of them:
     a fragment of a few points seen through everywhere goes too)."""
     f = np.asarray(flags, bool)
     if f.all():
         return f.copy()
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], f.astype(np.int8), [0]])))
     out = np.zeros_like(f)
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in _runs(f):
         if b - a >= n:
             out[a:b] = True
     return out
@@ -271,10 +276,8 @@ def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
 
 def _split_unseen(p: Piece, seen: np.ndarray) -> list:
     """The runs of open piece ``p`` outside ``seen``, as open pieces of CARVE_RUN points or more."""
-    keep = ~seen
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], keep.astype(np.int8), [0]])))
     out = []
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in _runs(~seen):
         if b - a >= CARVE_RUN:  # shorter remnants between carved stretches are noise as well
             q = p.sub(int(a), int(b))
             q.head = q.head or "missing"
