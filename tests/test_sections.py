@@ -435,3 +435,17 @@ def test_sections_cli(seed_scene, tmp_path, capsys):
     assert main(["sections", str(tmp_path / "v.npz"), "--planes", "z:1:0:1", "-o", str(out)]) == 2
     assert "stop: must not be below start" in capsys.readouterr().err
     assert main(["sections", str(tmp_path / "none.npz"), "--planes", "z:0:1:1", "-o", str(out)]) == 2
+
+
+def test_family_maps_many_points_like_each_plane():
+    """PlaneFamily.to_3d / in_plane agree with each plane's own to_3d / to_2d (shared and own axes)."""
+    rng = np.random.default_rng(5)
+    for family in (cv.ParallelPlanes.from_range([1, 2, 3], -5.0, 5.0, 1.0),
+                   cv.RadialPlanes.evenly([0, 0, 0], [0, 0, 1], 7)):
+        k = rng.integers(0, len(family), 500)
+        q = rng.uniform(-20, 20, (500, 2))
+        v = rng.normal(size=(500, 3))
+        expect3 = np.array([family[i].to_3d(p[None])[0] for i, p in zip(k, q)])
+        expect2 = np.array([family[i].to_2d(family[i].origin + d[None])[0] for i, d in zip(k, v)])
+        assert np.allclose(family.to_3d(k, q), expect3, atol=1e-12)
+        assert np.allclose(family.in_plane(k, v), expect2, atol=1e-12)

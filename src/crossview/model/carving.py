@@ -212,7 +212,7 @@ def carve(pieces: list, planes, maps: list) -> tuple[dict, int]:
     surface a view measured along the same beam; a fragment seen through everywhere goes whole.
     Closed loops are kept (every view agreed with them).
 
-    Parameters: ``pieces`` per plane (lists of Piece), the plane family, the views' maps.
+    Parameters: ``pieces`` per plane (lists of Piece), the PlaneFamily, the views' maps.
     Returns ({plane: its new list of pieces} for the planes cut, points removed).
     """
     if not maps:
@@ -223,13 +223,7 @@ def carve(pieces: list, planes, maps: list) -> tuple[dict, int]:
     # every open point of every plane against each map at once
     offsets = np.array([0, *itertools.accumulate(len(p) for _, _, p in opened)], np.int64)
     q = np.concatenate([p.pts for _, _, p in opened]).astype(np.float64)
-    plane_of = np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets))
-    uv = np.stack([pl._uv for pl in planes])
-    origins = np.stack([pl.origin for pl in planes])
-    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
-        pts = q @ uv[0] + origins[plane_of]
-    else:
-        pts = np.einsum("ni,nij->nj", q, uv[plane_of]) + origins[plane_of]
+    pts = planes.to_3d(np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets)), q)
     tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
         + CARVE_FP * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
     seen = np.zeros(len(pts), bool)

@@ -35,12 +35,8 @@ def observations(sections: Sections, planes, view: RangeImage, step: float, sigm
     offsets = np.array([0, *itertools.accumulate(len(c) for _, c in curves)], np.int64)
     q = np.concatenate([c.points2d for _, c in curves])
     # in-plane components of each point's beam, each with its own plane's axes
-    uv = np.stack([planes[k]._uv for k in range(len(planes))])
-    rel = np.concatenate([c.points for _, c in curves]) - view.pose.translation
-    if np.all(uv == uv[0]):  # a parallel family: one pair of axes for all
-        beam = rel @ uv[0].T
-    else:
-        beam = np.einsum("nj,nij->ni", rel, uv[np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))])
+    plane_of = np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))
+    beam = planes.in_plane(plane_of, np.concatenate([c.points for _, c in curves]) - view.pose.translation)
     fp, sig, w, leaps = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
                                             np.array([not c.closed for _, c in curves]), float(step),
                                             float(sigma_r), _LEAP)

@@ -11,6 +11,7 @@ each with its own 2-D frame (origin, u, v). Three kinds:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -50,6 +51,32 @@ class PlaneFamily:
     def bounds(self):
         """(K,) float64 radius around each plane's origin beyond which curves are cut, or None."""
         return None
+
+    @functools.cached_property
+    def _frames(self):
+        """Every plane's (u, v) stacked (K, 2, 3), origins (K, 3), and whether all share (u, v)."""
+        uv = np.stack([np.vstack([p.u, p.v]) for p in self.planes])
+        return uv, np.stack([p.origin for p in self.planes]), bool(np.all(uv == uv[0]))
+
+    def to_3d(self, plane, points2d) -> np.ndarray:
+        """Plane.to_3d for many points at once, each on its own plane.
+
+        plane : (N,) int, the plane of each point; points2d : (N, 2) float64, plane coordinates.
+        Returns (N, 3) float64, modeling frame.
+        """
+        uv, origins, shared = self._frames
+        q = np.asarray(points2d, float)
+        if shared:  # a parallel family: one pair of axes for all
+            return q @ uv[0] + origins[plane]
+        return np.einsum("ni,nij->nj", q, uv[plane]) + origins[plane]
+
+    def in_plane(self, plane, vectors) -> np.ndarray:
+        """(N, 2) components along each point's plane's (u, v) of the (N, 3) ``vectors``."""
+        uv, _, shared = self._frames
+        d = np.asarray(vectors, float)
+        if shared:
+            return d @ uv[0].T
+        return np.einsum("nj,nij->ni", d, uv[plane])
 
     def to_dict(self) -> dict:
         raise NotImplementedError
