@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 import crossview as cv
 from crossview.cli.main import main
 from crossview.rangeimage.readers import read_conf, read_ply_grid
+from crossview.rangeimage.readers.ply import cyberware_viewpoint
 from conftest import spherical_sensor
 
 BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "stanford-bunny"
@@ -69,9 +70,12 @@ def test_bunny_model_against_the_reference_slices():
     model = cv.CrossSectionModel(planes)
     for v in read_conf(BUNNY / "bun.conf"):
         model.update(v)
-    d_all, covered, total = [], 0.0, 0.0
+    d_all, covered, total, ref_closed, both_closed = [], 0.0, 0.0, 0, 0
     for k, pl in enumerate(planes):
         sec = ref.section(plane_origin=pl.origin, plane_normal=pl.normal)
+        if all(e.closed for e in sec.entities):
+            ref_closed += 1
+            both_closed += model.plane_closed(k)
         ml = shapely.MultiLineString([pl.to_2d(sec.vertices[e.points]) for e in sec.entities])
         curves = [np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d for c in model[k]]
         for c in curves:
@@ -84,7 +88,45 @@ def test_bunny_model_against_the_reference_slices():
     assert np.median(d) <= 0.1
     assert np.percentile(d, 90) <= 0.3
     assert covered / total >= 0.98
-    assert model.closed_planes >= 100  # most of the body closes (parts of the ears and head are unseen)
+    assert model.closed_planes >= 120  # most of the body closes (parts of the ears and head are unseen)
+    assert ref_closed >= 30 and both_closed >= 0.85 * ref_closed
+
+
+def _cyberware_scan(apex_yz, rows=300, cols=200):
+    """Points of a sphere scanned like a Cyberware head: rows fan from ``apex_yz`` in y-z, the
+    head steps 0.5 mm along x per column (metres, NaN = no hit)."""
+    phi = np.radians(np.linspace(-7.0, 0.0, rows))
+    d = np.stack([np.sin(phi), -np.cos(phi)], axis=1)  # each row's beam in y-z
+    x = -0.05 + 0.0005 * np.arange(cols)
+    c, radius = np.array([0.0, 0.10, -0.55]), 0.06
+    o = np.zeros((rows, cols, 3))
+    o[..., 0] = x[None, :]
+    o[..., 1:] = apex_yz
+    dirs = np.zeros((rows, cols, 3))
+    dirs[..., 1:] = d[:, None, :]
+    oc = o - c
+    b = np.einsum("ijk,ijk->ij", oc, dirs)
+    disc = b * b - (np.einsum("ijk,ijk->ij", oc, oc) - radius * radius)
+    t = -b - np.sqrt(np.where(disc > 0, disc, np.nan))
+    return o + t[..., None] * dirs
+
+
+def test_cyberware_viewpoint_is_the_apex_of_the_rows():
+    apex = np.array([0.17, 0.80])
+    pts = _cyberware_scan(apex)
+    got = cyberware_viewpoint(pts)
+    x = pts[..., 0][np.isfinite(pts[..., 0])]
+    assert abs(got[0] - 0.5 * (x.min() + x.max())) < 1e-9
+    assert np.allclose(got[1:], apex, atol=1e-3)  # metres: the fan's apex, recovered from the points
+    # a rigid shift of the scan shifts the estimate with it
+    moved = pts + np.array([0.01, -0.02, 0.03])
+    assert np.allclose(cyberware_viewpoint(moved), got + np.array([0.01, -0.02, 0.03]), atol=1e-6)
+    # too few rows with depth to fit: half a metre above the highest point
+    hit = np.flatnonzero(np.isfinite(pts[..., 2]).sum(axis=1) >= 20)
+    flat = np.full_like(pts, np.nan)
+    flat[hit[:5]] = pts[hit[:5]]
+    fb = cyberware_viewpoint(flat)
+    assert np.isclose(fb[2], np.nanmax(flat[..., 2]) + 0.5)
 
 
 @needs_bunny

@@ -214,15 +214,61 @@ def read_ply_grid(path, units: str | None = None, pose: Pose | None = None) -> R
         pts = pose.apply_inverse(pts)
     viewpoint = None
     if "is_cyberware_data" in info and np.isfinite(pts).any():
-        # A Cyberware scan's frame is not centred on the scanner: its head translates and looks
-        # down -z at the object near the origin. A viewpoint on +z, half a metre above the
-        # highest point, gives beams within a few degrees of the true viewing direction, which
-        # is what the jump-edge test and the material side need.
-        viewpoint = np.array([0.0, 0.0, float(np.nanmax(pts[..., 2])) + 0.5])
+        viewpoint = cyberware_viewpoint(pts)
     try:
         return RangeImage.from_points(pts, pose, units=units, name=p.stem, viewpoint=viewpoint)
     except InputError as exc:
         raise FileFormatError(f"{p}: {exc}") from None
+
+
+def cyberware_viewpoint(points) -> np.ndarray:
+    """Where a Cyberware scan's beams come from, estimated from the scan's own points.
+
+    Parameters
+    ----------
+    points : (H, W, 3) float64, scan frame; NaN = empty cell
+
+    Returns
+    -------
+    (3,) float64, scan frame: the apex of the rows' beams in y-z, at the middle of the scan in x.
+
+    Notes
+    -----
+    A Cyberware scan's frame is not centred on the scanner: the head translates along x (one
+    column per step, ``echo_lgincr`` apart) and looks down -z. Every row is one beam in the y-z
+    plane, translated with the head: its points, whatever their depth, lie on one line (to
+    about 0.05 mm on the bunny's scans). The rows' lines fan out from one apex about a metre
+    above the object; the least-squares meeting point of the lines is that apex. The beams are
+    parallel in x, which one viewpoint cannot express: it sits at the middle of the scan's x,
+    so a beam's direction is off by at most the half-width of the scan over the apex distance
+    (about 3 degrees on the bunny), where a viewpoint straight above the frame's origin was off
+    by 10-15 degrees. When too few rows span enough depth to fit, the viewpoint is half a metre
+    above the highest point.
+    """
+    p = np.asarray(points, np.float64)
+    A = np.zeros((2, 2))
+    b = np.zeros(2)
+    rows = 0
+    for row in p[..., 1:]:
+        ok = np.isfinite(row).all(axis=1)
+        if ok.sum() < 20:
+            continue
+        q = row[ok]
+        c = q.mean(axis=0)
+        _, s, vt = np.linalg.svd(q - c, full_matrices=False)
+        if s[0] < 0.01 * np.sqrt(len(q)) or s[1] > 0.1 * s[0]:
+            continue  # too little depth spread (under ~1 cm RMS, in metres) or not a line
+        M = (np.eye(2) - np.outer(vt[0], vt[0])) * len(q)
+        A += M
+        b += M @ c
+        rows += 1
+    x = 0.5 * (np.nanmin(p[..., 0]) + np.nanmax(p[..., 0]))
+    top = float(np.nanmax(p[..., 2]))
+    if rows >= 10 and np.linalg.cond(A) < 1e8:
+        y, z = np.linalg.solve(A, b)
+        if z > top:  # the apex is above the object (the scanner looks down -z)
+            return np.array([x, y, z])
+    return np.array([x, 0.0, top + 0.5])
 
 
 def read_conf(path, units: str = "m") -> list[RangeImage]:
