@@ -96,3 +96,40 @@ def test_ghost_patch_is_carved_by_the_other_views():
         bad, size = off_object(seq)
         assert bad == 0
         assert abs(size / clean[1] - 1) < 0.05
+
+
+def _circle(radius, t0, t1, n):
+    t = np.linspace(t0, t1, n)
+    return np.stack([radius * np.cos(t), radius * np.sin(t)], axis=1)
+
+
+def test_fragment_outside_a_loop_is_spliced_in_inside_one_absorbed():
+    """A loop whose stretch cut 1.5 mm inside the surface (a misregistered or short-cut copy)
+    takes in the fragment a view measured outside it; a fragment inside it is a duplicate."""
+    from crossview.errors import InputError
+    from crossview.model.pieces import Piece, absorb_alongside_loops
+
+    t = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
+    r = np.where((t > 1.0) & (t < 1.6), 8.5, 10.0)  # the loop runs 1.5 mm inside over 0.6 rad
+    loop_pts = np.stack([r * np.cos(t), r * np.sin(t)], axis=1)
+    n = len(t)
+    loop = Piece(loop_pts, np.ones(n), np.full(n, 0.3), np.full(n, 0.05), True, "", "")
+    frag_pts = _circle(10.0, 0.9, 1.7, 40)  # the true surface, the loop's (CCW) way
+    frag = Piece(frag_pts, np.ones(40), np.full(40, 0.3), np.full(40, 0.05), False, "missing", "missing")
+
+    def radial_error(p):
+        return np.abs(np.hypot(*p.pts.T) - 10.0)
+
+    (spliced,) = absorb_alongside_loops([loop.copy(), frag.copy()], outside="splice")
+    assert spliced.closed and radial_error(spliced).max() < 0.2  # the short cut is gone
+    assert shapely.Polygon(spliced.pts).is_valid  # no spike at the junctions
+    (absorbed,) = absorb_alongside_loops([loop.copy(), frag.copy()], outside="absorb")
+    assert radial_error(absorbed).max() > 1.4  # the loop as it was
+    kept = absorb_alongside_loops([loop.copy(), frag.copy()], outside="keep")
+    assert len(kept) == 2  # waits for the free-space carving
+    inner = Piece(_circle(9.2, 2.5, 3.3, 40), np.ones(40), np.full(40, 0.3), np.full(40, 0.05), False,
+                  "missing", "missing")  # inside the material: a misregistered duplicate
+    (only,) = absorb_alongside_loops([loop.copy(), inner], outside="splice")
+    assert radial_error(only).max() > 1.4
+    with pytest.raises(InputError, match="absorb, keep, splice"):
+        absorb_alongside_loops([loop.copy(), frag.copy()], outside="merge")

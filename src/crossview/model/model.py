@@ -128,7 +128,8 @@ class CrossSectionModel:
                 new_len += grown
                 added += len(new)
             # Loops keep the vertices that matter to a quarter of their position sigma.
-            pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)))
+            # fragments outside a loop wait for the views' free space (spliced after carving)
+            pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces)), outside="keep")
             self._pieces[k] = [p.compact() for p in pieces]
             self._gaps.pop(k, None)
             return added, new_len
@@ -201,10 +202,14 @@ class CrossSectionModel:
 
     def _carve(self) -> int:
         """Cut out of the open pieces what some view saw through (carving.carve); what is left
-        beside a loop is absorbed like any fragment running alongside it. Returns the points cut."""
+        beside a loop is absorbed like any fragment running alongside it, or, outside the loop
+        and seen through by no view, spliced into it. Returns the points cut."""
         cut, removed = carve(self._pieces, self.planes, self._free)
-        for k, out in cut.items():
-            self._pieces[k] = [q.compact() for q in absorb_alongside_loops(close_small_gaps(out))]
+        for k, ps in enumerate(self._pieces):
+            if k not in cut and (all(p.closed for p in ps) or not any(p.closed for p in ps)):
+                continue
+            out = absorb_alongside_loops(close_small_gaps(cut.get(k, ps)), outside="splice")
+            self._pieces[k] = [q.compact() for q in out]
             self._gaps.pop(k, None)
         return removed
 

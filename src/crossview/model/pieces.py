@@ -23,8 +23,10 @@ import itertools
 import math
 
 import numpy as np
+import shapely
 from numba import njit
 
+from ..errors import InputError
 from ._kernels import any_far, median, merge_core, polyline_length
 
 __all__ = ["Piece", "merge_curve", "close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
@@ -360,14 +362,23 @@ ALONGSIDE = 4.0
 ALONGSIDE_MIN_WAY = 16
 
 
-def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE) -> list:
+def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE, outside: str = "absorb") -> list:
     """Drop open pieces that run alongside a closed loop of the plane, the same way, within
     ``scale`` joint tolerances everywhere.
 
     A loop closed by several views is their consensus; a fragment running parallel to it a
     little beyond the merge tolerance is one view's misregistered (or mixed-pixel) copy of the
     same stretch. Fragments running the other way (the far face of a thin wall) are kept.
+
+    ``outside`` says what becomes of a fragment alongside a loop but outside its material (on
+    the side the loop calls empty): ``"absorb"`` it like the others, ``"keep"`` it (the
+    views' free space has not judged it yet), or ``"splice"`` it into the loop in place of the
+    stretch it runs beside. The model is the union of what the views saw: a surface a view
+    measured outside a loop, and no view saw through, is the object's; the loop's stretch
+    inside it is a misregistered or short-cut copy.
     """
+    if outside not in _OUTSIDE:
+        raise InputError(f"outside: {outside!r} is not one of {', '.join(_OUTSIDE)}")
     loops = [q for q in pieces if q.closed and len(q) >= 3]
     if not loops or all(p.closed for p in pieces):
         return pieces
@@ -377,10 +388,86 @@ def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE) -> list:
     flags = np.ones(len(loops), bool)
     reach = max(3.0 * float(q.sig.max()) + float(q.fp.max()) for q in loops)
     out = []
+    spliced = {}
     for p in pieces:
         if not p.closed and len(p) >= 2:
-            tol = scale * (3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach)
-            if not any_far(_f64(p.pts), P, starts, flags, tol, _SAME_WAY, ALONGSIDE_MIN_WAY):
+            joint = 3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach
+            if not any_far(_f64(p.pts), P, starts, flags, scale * joint, _SAME_WAY, ALONGSIDE_MIN_WAY):
+                if outside == "absorb" or len(p) < _SPLICE_MIN:
+                    continue
+                k = _outside_of(p, loops, joint)
+                if k is None:
+                    continue
+                if outside == "keep":
+                    out.append(p)
+                    continue
+                loop = spliced.get(k, loops[k])
+                done = _splice(loop, p, scale * joint)
+                if done is not None:
+                    spliced[k] = done
                 continue
         out.append(p)
+    if spliced:
+        by_id = {id(q): spliced[k] for k, q in enumerate(loops) if k in spliced}
+        out = [by_id.get(id(q), q) for q in out]
     return out
+
+
+_OUTSIDE = ("absorb", "keep", "splice")
+#: Fragments with fewer points are absorbed, never spliced (their side of the loop is noise:
+#: splicing fragments of 4+ points made 32 bunny loops stray > 0.5 mm, against 27).
+_SPLICE_MIN = ALONGSIDE_MIN_WAY
+
+
+def _outside_of(p: Piece, loops: list, joint: float):
+    """The loop that fragment ``p`` runs outside of (most of its points out of that loop's
+    material, farther than ``joint`` from it), or None."""
+    q = _f64(p.pts)
+    mid = q[len(q) // 2]
+    k = int(np.argmin([np.min(np.hypot(*(_f64(L.pts) - mid).T)) for L in loops]))
+    L = _f64(loops[k].pts)
+    inside = _inside_polygon(q, L)
+    ccw = 0.5 * float(np.sum(L[:, 0] * np.roll(L[:, 1], -1) - np.roll(L[:, 0], -1) * L[:, 1])) > 0
+    out_of_material = inside != ccw  # a CCW outline holds its inside, a CW hole its outside
+    d = _distances_to_loop(q, L)
+    if np.mean(out_of_material & (d > joint)) > 0.5:
+        return k
+    return None
+
+
+def _inside_polygon(q: np.ndarray, L: np.ndarray) -> np.ndarray:
+    return shapely.contains_xy(shapely.Polygon(L).buffer(0), q[:, 0], q[:, 1])
+
+
+def _distances_to_loop(q: np.ndarray, L: np.ndarray) -> np.ndarray:
+    return shapely.distance(shapely.points(q), shapely.LinearRing(L))
+
+
+def _splice(loop: Piece, frag: Piece, reach: float):
+    """``loop`` with the stretch between the vertices nearest ``frag``'s ends replaced by
+    ``frag`` (which runs the loop's way), or None when that stretch is not one ``frag`` runs
+    beside (its ends farther than ``reach``, or much longer than ``frag``)."""
+    L = _f64(loop.pts)
+    n = len(L)
+    d0 = np.hypot(*(L - _f64(frag.pts[0])).T)
+    d1 = np.hypot(*(L - _f64(frag.pts[-1])).T)
+    i0, i1 = int(np.argmin(d0)), int(np.argmin(d1))
+    if d0[i0] > reach or d1[i1] > reach:
+        return None
+    seg = np.hypot(*(np.roll(L, -1, axis=0) - L).T)
+    stretch = (np.cumsum(np.roll(seg, -i0))[(i1 - i0) % n - 1] if (i1 - i0) % n else 0.0)
+    if stretch > 2.0 * frag.length + 2.0 * reach or stretch > 0.5 * seg.sum():
+        return None
+    keep = list((i1 + 1 + np.arange((i0 - i1 - 1) % n)) % n)  # the rest of the loop, its own way
+    F = _f64(frag.pts)
+    # Loop vertices next to the junctions that would make the outline turn back on itself
+    # (the replaced stretch ran inside the fragment's ends) go with the stretch.
+    while len(keep) > 2 and np.dot(L[keep[0]] - F[-1], L[keep[1]] - L[keep[0]]) < 0:
+        keep.pop(0)
+    while len(keep) > 2 and np.dot(L[keep[-1]] - L[keep[-2]], F[0] - L[keep[-1]]) < 0:
+        keep.pop()
+    if len(keep) < 3:
+        return None
+    keep = np.array(keep)
+    rest = Piece(loop.pts[keep], loop.w[keep], loop.fp[keep], loop.sig[keep])
+    return _concat([frag, rest], closed=True)
