@@ -247,3 +247,32 @@ def test_observations_are_cut_at_leaps():
     # nothing to cut: the same piece back
     whole = Piece(loop[:30], np.ones(30), np.full(30, 0.1), None, False, "jump", "jump")
     assert _split_at_leaps(whole) == [whole]
+
+
+def test_overshooting_ends_are_cut_and_joined():
+    """Both ends run past the point where they meet (a silhouette's mixed pixels past a tip):
+    the overshoots go and the piece closes; ends that never come within tolerance stay open."""
+    from crossview.model.pieces import Piece, close_small_gaps
+
+    t = np.arange(126) * (2 * np.pi / 126)  # vertices 0.5 mm apart on a 10 mm circle
+
+    def at(r, a):
+        return np.array([r * np.cos(a), r * np.sin(a)])
+
+    body = [at(10.0, a) for a in t[3:]]
+    tail = [at(10.8, t[0]), at(11.6, t[1])]  # runs on, outward, past the head
+    head = [at(8.4, t[1]), at(9.2, t[2])]  # starts early, inward
+    pts = np.array(head + body + tail)
+    n = len(pts)
+
+    def piece(p):
+        return Piece(p, np.ones(len(p)), np.full(len(p), 0.6), np.full(len(p), 0.01), False, "jump", "jump")
+
+    assert np.hypot(*(pts[0] - pts[-1])) > 2 * (0.6 + 0.6) + 0.1  # the ends alone are too far apart
+    (closed,) = close_small_gaps([piece(pts)])
+    assert closed.closed
+    r = np.hypot(*closed.pts.T)
+    assert np.abs(r - 10.0).max() <= 0.8 + 1e-9 and len(closed) >= n - 4  # only the overshoots went
+    # an honest gap (ends 3 mm apart, nothing passing near) stays open
+    (still_open,) = close_small_gaps([piece(np.array([at(10.0, a) for a in t[3:-3]]))])
+    assert not still_open.closed

@@ -320,7 +320,10 @@ def absorb_redundant(pieces: list) -> list:
 
 
 def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
-    """Close a piece whose tail lies within its ends' tolerance of its own head; join tail-to-head neighbours."""
+    """Close a piece whose tail lies within its ends' tolerance of its own head; join
+    tail-to-head neighbours. Where the ends themselves are farther apart but the last and
+    first stretches of one tolerance's length pass within it (a silhouette's mixed pixels
+    running past a tip, both ends overshooting), the overshoots are cut and the rest joined."""
     out = list(pieces)
     changed = True
     while changed:
@@ -329,28 +332,65 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
         ends = [None if p.closed or len(p) < 2 else
                 tuple(float(v) for v in (*p.pts[0], p.fp[0], p.sig[0], *p.pts[-1], p.fp[-1], p.sig[-1]))
                 for p in out]
-        for a, p in enumerate(out):
-            e = ends[a]
-            if e is None or len(p) < 3:
-                continue
-            tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
-            if math.hypot(e[4] - e[0], e[5] - e[1]) <= tol and p.length > 4 * tol:
-                out[a] = Piece(p.pts, p.w, p.fp, p.sig, True, "", "")
-                changed = True
-                break
-            for b, q in enumerate(out):
-                f = ends[b]
-                if b == a or f is None:
+        for trim in (False, True):
+            for a, p in enumerate(out):
+                e = ends[a]
+                if e is None or len(p) < 3:
                     continue
-                tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
-                if math.hypot(e[4] - f[0], e[5] - f[1]) <= tol:
-                    out[a] = _concat([p, q])
-                    del out[b]
-                    changed = True
+                tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
+                if p.length > 4 * tol:
+                    cut = _overshoots(p, p, tol) if trim else (
+                        (len(p) - 1, 0) if math.hypot(e[4] - e[0], e[5] - e[1]) <= tol else None)
+                    if cut is not None:
+                        q = p.sub(cut[1], cut[0] + 1)
+                        out[a] = Piece(q.pts, q.w, q.fp, q.sig, True, "", "")
+                        changed = True
+                        break
+                for b, q in enumerate(out):
+                    f = ends[b]
+                    if b == a or f is None:
+                        continue
+                    tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
+                    cut = _overshoots(p, q, tol) if trim else (
+                        (len(p) - 1, 0) if math.hypot(e[4] - f[0], e[5] - f[1]) <= tol else None)
+                    if cut is not None:
+                        head, tail = p.head, q.tail
+                        out[a] = _concat([p.sub(0, cut[0] + 1), q.sub(cut[1], len(q))])
+                        out[a].head, out[a].tail = head, tail
+                        del out[b]
+                        changed = True
+                        break
+                if changed:
                     break
             if changed:
                 break
     return out
+
+
+def _overshoots(p: Piece, q: Piece, tol: float):
+    """(i, j): the closest pair of a vertex of ``p``'s last stretch and one of ``q``'s first
+    (each ``tol`` long along the piece), when within ``tol`` of each other, leaving each piece
+    at least three points; else None."""
+    P = _f64(p.pts)
+    Q = _f64(q.pts)
+    back = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P[::-1], axis=0).T))])
+    fwd = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(Q, axis=0).T))])
+    na = int(np.searchsorted(back, tol, side="right"))
+    nb = int(np.searchsorted(fwd, tol, side="right"))
+    if p is q:
+        na = min(na, len(P) // 3)
+        nb = min(nb, len(P) // 3)
+    else:
+        na = min(na, len(P) - 2)
+        nb = min(nb, len(Q) - 2)
+    if na < 1 or nb < 1:
+        return None
+    A = P[len(P) - na:]
+    d = np.hypot(A[:, None, 0] - Q[None, :nb, 0], A[:, None, 1] - Q[None, :nb, 1])
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    if d[i, j] > tol:
+        return None
+    return len(P) - na + int(i), int(j)
 
 
 #: How many joint tolerances from a closed loop a parallel open fragment may run and still be
