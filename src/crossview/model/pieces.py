@@ -338,9 +338,9 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                 if e is None or len(p) < 3:
                     continue
                 tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
-                if p.length > 4 * tol:
-                    cut = _overshoots(p, p, tol) if trim else (
-                        (len(p) - 1, 0) if math.hypot(e[4] - e[0], e[5] - e[1]) <= tol else None)
+                gap = math.hypot(e[4] - e[0], e[5] - e[1])
+                if gap <= (3 * tol if trim else tol) and p.length > 4 * tol:  # (trimmed: ends within 3 tol)
+                    cut = _overshoots(p, p, tol) if trim else (len(p) - 1, 0)
                     if cut is not None:
                         q = p.sub(cut[1], cut[0] + 1)
                         out[a] = Piece(q.pts, q.w, q.fp, q.sig, True, "", "")
@@ -351,8 +351,10 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                     if b == a or f is None:
                         continue
                     tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
-                    cut = _overshoots(p, q, tol) if trim else (
-                        (len(p) - 1, 0) if math.hypot(e[4] - f[0], e[5] - f[1]) <= tol else None)
+                    gap = math.hypot(e[4] - f[0], e[5] - f[1])
+                    if gap > (3 * tol if trim else tol):
+                        continue
+                    cut = _overshoots(p, q, tol) if trim else (len(p) - 1, 0)
                     if cut is not None:
                         head, tail = p.head, q.tail
                         out[a] = _concat([p.sub(0, cut[0] + 1), q.sub(cut[1], len(q))])
@@ -371,18 +373,19 @@ def _overshoots(p: Piece, q: Piece, tol: float):
     """(i, j): the closest pair of a vertex of ``p``'s last stretch and one of ``q``'s first
     (each ``tol`` long along the piece), when within ``tol`` of each other, leaving each piece
     at least three points; else None."""
-    P = _f64(p.pts)
-    Q = _f64(q.pts)
+    m = _ZONE_MAX
+    P = _f64(p.pts[-m:])  # the end zones are a few points long: never walk whole pieces
+    Q = _f64(q.pts[:m])
     back = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P[::-1], axis=0).T))])
     fwd = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(Q, axis=0).T))])
     na = int(np.searchsorted(back, tol, side="right"))
     nb = int(np.searchsorted(fwd, tol, side="right"))
     if p is q:
-        na = min(na, len(P) // 3)
-        nb = min(nb, len(P) // 3)
+        na = min(na, len(p) // 3)
+        nb = min(nb, len(p) // 3)
     else:
-        na = min(na, len(P) - 2)
-        nb = min(nb, len(Q) - 2)
+        na = min(na, len(p) - 2)
+        nb = min(nb, len(q) - 2)
     if na < 1 or nb < 1:
         return None
     A = P[len(P) - na:]
@@ -390,7 +393,11 @@ def _overshoots(p: Piece, q: Piece, tol: float):
     i, j = np.unravel_index(int(np.argmin(d)), d.shape)
     if d[i, j] > tol:
         return None
-    return len(P) - na + int(i), int(j)
+    return len(p) - na + int(i), int(j)
+
+
+#: At most this many points of each end are searched for an overshoot.
+_ZONE_MAX = 64
 
 
 #: How many joint tolerances from a closed loop a parallel open fragment may run and still be
