@@ -93,7 +93,7 @@ class CrossSectionModel:
     @staticmethod
     def view_hash(view: RangeImage) -> str:
         h = hashlib.sha256()
-        h.update(view.ranges.tobytes())
+        h.update(memoryview(np.ascontiguousarray(view.ranges)).cast("B"))  # the bytes of tobytes(), uncopied
         h.update(view.pose.matrix.tobytes())
         h.update(repr(view.device.to_dict()).encode())
         return h.hexdigest()
