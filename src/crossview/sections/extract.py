@@ -290,14 +290,14 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
     pts, pix, rng, offsets, plane_of, closed, reasons = raw
     # Only the curve points ever reach the modeling frame. They lie on their planes to
     # within the tie band (a few ulps of range); projecting them makes that exact.
-    X = pts @ R.T + t
     if isinstance(family, ParallelPlanes):
         # One frame for all: the planes' origins differ only along the normal, u and v are shared.
-        uv = family[0]._uv
-        Q = (X - family.origin) @ uv.T
         origins = np.array([p.origin for p in family.planes])
-        P = origins[np.repeat(plane_of, np.diff(offsets))] + Q @ uv
+        P, Q = K.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
+                                        np.asarray(t, np.float64), np.ascontiguousarray(family[0]._uv),
+                                        origins, np.asarray(plane_of, np.int64), np.asarray(offsets, np.int64))
     else:
+        X = pts @ R.T + t
         Q = np.empty((len(X), 2))
         P = np.empty_like(X)
         for c in range(len(plane_of)):
