@@ -121,12 +121,15 @@ def test_cyberware_viewpoint_is_the_apex_of_the_rows():
     # a rigid shift of the scan shifts the estimate with it
     moved = pts + np.array([0.01, -0.02, 0.03])
     assert np.allclose(cyberware_viewpoint(moved), got + np.array([0.01, -0.02, 0.03]), atol=1e-6)
-    # too few rows with depth to fit: half a metre above the highest point
+    # too few rows to fit: 2.5 scan sizes above the highest point
     hit = np.flatnonzero(np.isfinite(pts[..., 2]).sum(axis=1) >= 20)
     flat = np.full_like(pts, np.nan)
     flat[hit[:5]] = pts[hit[:5]]
     fb = cyberware_viewpoint(flat)
-    assert np.isclose(fb[2], np.nanmax(flat[..., 2]) + 0.5)
+    q = flat[np.isfinite(flat).all(axis=-1)]
+    assert np.isclose(fb[2], q[:, 2].max() + 2.5 * np.linalg.norm(q.max(axis=0) - q.min(axis=0)))
+    # the estimate does not depend on the unit: the same scan in millimetres
+    assert np.allclose(cyberware_viewpoint(pts * 1000.0), got * 1000.0, rtol=1e-9, atol=1e-6)
 
 
 @needs_bunny

@@ -242,10 +242,12 @@ def cyberware_viewpoint(points) -> np.ndarray:
     parallel in x, which one viewpoint cannot express: it sits at the middle of the scan's x,
     so a beam's direction is off by at most the half-width of the scan over the apex distance
     (about 3 degrees on the bunny), where a viewpoint straight above the frame's origin was off
-    by 10-15 degrees. When too few rows span enough depth to fit, the viewpoint is half a metre
-    above the highest point.
+    by 10-15 degrees. When too few rows spread enough to fit, the viewpoint is 2.5 times the
+    scan's size above its highest point (about half a metre for the bunny's scans).
     """
     p = np.asarray(points, np.float64)
+    valid = p[np.isfinite(p).all(axis=-1)]
+    size = float(np.linalg.norm(valid.max(axis=0) - valid.min(axis=0))) if len(valid) else 0.0
     A = np.zeros((2, 2))
     b = np.zeros(2)
     rows = 0
@@ -256,8 +258,8 @@ def cyberware_viewpoint(points) -> np.ndarray:
         q = row[ok]
         c = q.mean(axis=0)
         _, s, vt = np.linalg.svd(q - c, full_matrices=False)
-        if s[0] < 0.01 * np.sqrt(len(q)) or s[1] > 0.1 * s[0]:
-            continue  # too little depth spread (under ~1 cm RMS, in metres) or not a line
+        if s[0] < 0.04 * size * np.sqrt(len(q)) or s[1] > 0.1 * s[0]:
+            continue  # a short row (RMS spread under 4% of the scan size, 1 cm on the bunny) or not a line
         M = (np.eye(2) - np.outer(vt[0], vt[0])) * len(q)
         A += M
         b += M @ c
@@ -268,7 +270,7 @@ def cyberware_viewpoint(points) -> np.ndarray:
         y, z = np.linalg.solve(A, b)
         if z > top:  # the apex is above the object (the scanner looks down -z)
             return np.array([x, y, z])
-    return np.array([x, 0.0, top + 0.5])
+    return np.array([x, 0.0, top + 2.5 * size])
 
 
 def read_conf(path, units: str = "m") -> list[RangeImage]:
