@@ -107,7 +107,8 @@ def test_fragment_outside_a_loop_is_spliced_in_inside_one_absorbed():
     """A loop whose stretch cut 1.5 mm inside the surface (a misregistered or short-cut copy)
     takes in the fragment a view measured outside it; a fragment inside it is a duplicate."""
     from crossview.errors import InputError
-    from crossview.model.pieces import Piece, absorb_alongside_loops
+    from crossview.model.pieces import Piece
+    from crossview.model.tidy import absorb_alongside_loops
 
     t = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
     r = np.where((t > 1.0) & (t < 1.6), 8.5, 10.0)  # the loop runs 1.5 mm inside over 0.6 rad

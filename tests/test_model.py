@@ -252,7 +252,8 @@ def test_observations_are_cut_at_leaps():
 def test_overshooting_ends_are_cut_and_joined():
     """Both ends run past the point where they meet (a silhouette's mixed pixels past a tip):
     the overshoots go and the piece closes; ends that never come within tolerance stay open."""
-    from crossview.model.pieces import Piece, close_small_gaps
+    from crossview.model.pieces import Piece
+    from crossview.model.tidy import close_small_gaps
 
     t = np.arange(126) * (2 * np.pi / 126)  # vertices 0.5 mm apart on a 10 mm circle
 

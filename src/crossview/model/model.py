@@ -15,7 +15,8 @@ from ..sections import Curve, Sections, extract_sections
 from ..sections.extract import _as_family
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
 from .observe import observations, range_sigma
-from .pieces import Piece, absorb_alongside_loops, absorb_redundant, close_small_gaps, merge_curve
+from .pieces import Piece, merge_curve
+from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 

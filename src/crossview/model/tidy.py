@@ -1,0 +1,259 @@
+"""Tidying a plane's pieces after a merge: joining ends, dropping duplicates, splicing.
+
+After each merge (:func:`~crossview.model.pieces.merge_curve`) a plane's pieces are
+tidied: ends within the join tolerance are joined, or closed into a loop, also where
+both ends overshot the point where they meet (:func:`close_small_gaps`); open pieces
+that another piece already covers are folded into it (:func:`absorb_redundant`);
+fragments running alongside a closed loop are absorbed as misregistered copies, or,
+outside the loop and seen through by no view, spliced into it
+(:func:`absorb_alongside_loops`). docs/model.md gives the rules and their figures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from ..errors import InputError
+from ._kernels import any_far
+from .pieces import _SAME_WAY, Piece, _concat, _f64, merge_curve
+
+__all__ = ["close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
+
+
+def absorb_redundant(pieces: list) -> list:
+    """Drop open pieces that another piece already covers (every point within the joint tolerance).
+
+    Their information is folded into the covering piece first. Fragments of a
+    few points (noise near an edge) are judged by nearness alone.
+    """
+    out = list(pieces)
+    a = 0
+    while a < len(out):
+        p = out[a]
+        if p.closed or len(out) < 2:
+            a += 1
+            continue
+        others = [q for b, q in enumerate(out) if b != a and len(q) >= 2]
+        if not others:
+            a += 1
+            continue
+        # cheap test first: a piece with a point beyond any tolerance of the others is not redundant
+        reach = max(3.0 * float(q.sig.max()) + 2.0 * float(q.fp.max()) for q in others)
+        starts = np.zeros(len(others) + 1, np.int64)
+        np.cumsum([len(q) for q in others], out=starts[1:])
+        if any_far(_f64(p.pts), np.concatenate([q.pts for q in others]).astype(np.float64), starts,
+                   np.array([q.closed for q in others]),
+                   3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach, -2.0, 0):
+            a += 1
+            continue
+        merged, grown = merge_curve([q.copy() for q in others], p)
+        if grown == 0.0 and len(merged) == len(others):
+            out = merged  # p added nothing: it was redundant (and is folded in)
+            a = 0
+            continue
+        a += 1
+    return out
+
+
+def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
+    """Close a piece whose tail lies within its ends' tolerance of its own head; join
+    tail-to-head neighbours. Where the ends themselves are farther apart but the last and
+    first stretches of one tolerance's length pass within it (a silhouette's mixed pixels
+    running past a tip, both ends overshooting), the overshoots are cut and the rest joined."""
+    out = list(pieces)
+    changed = True
+    while changed:
+        changed = False
+        # (head x, head y, head fp, head sig, tail x, tail y, tail fp, tail sig) as floats: scalar work
+        ends = [None if p.closed or len(p) < 2 else
+                tuple(float(v) for v in (*p.pts[0], p.fp[0], p.sig[0], *p.pts[-1], p.fp[-1], p.sig[-1]))
+                for p in out]
+        for trim in (False, True):
+            for a, p in enumerate(out):
+                e = ends[a]
+                if e is None or len(p) < 3:
+                    continue
+                tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
+                gap = math.hypot(e[4] - e[0], e[5] - e[1])
+                if gap <= (3 * tol if trim else tol) and p.length > 4 * tol:  # (trimmed: ends within 3 tol)
+                    cut = _overshoots(p, p, tol) if trim else (len(p) - 1, 0)
+                    if cut is not None:
+                        q = p.sub(cut[1], cut[0] + 1)
+                        out[a] = Piece(q.pts, q.w, q.fp, q.sig, True, "", "")
+                        changed = True
+                        break
+                for b, q in enumerate(out):
+                    f = ends[b]
+                    if b == a or f is None:
+                        continue
+                    tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
+                    gap = math.hypot(e[4] - f[0], e[5] - f[1])
+                    if gap > (3 * tol if trim else tol):
+                        continue
+                    cut = _overshoots(p, q, tol) if trim else (len(p) - 1, 0)
+                    if cut is not None:
+                        head, tail = p.head, q.tail
+                        out[a] = _concat([p.sub(0, cut[0] + 1), q.sub(cut[1], len(q))])
+                        out[a].head, out[a].tail = head, tail
+                        del out[b]
+                        changed = True
+                        break
+                if changed:
+                    break
+            if changed:
+                break
+    return out
+
+
+def _overshoots(p: Piece, q: Piece, tol: float):
+    """(i, j): the closest pair of a vertex of ``p``'s last stretch and one of ``q``'s first
+    (each ``tol`` long along the piece), when within ``tol`` of each other, leaving each piece
+    at least three points; else None."""
+    m = _ZONE_MAX
+    P = _f64(p.pts[-m:])  # the end zones are a few points long: never walk whole pieces
+    Q = _f64(q.pts[:m])
+    back = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P[::-1], axis=0).T))])
+    fwd = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(Q, axis=0).T))])
+    na = int(np.searchsorted(back, tol, side="right"))
+    nb = int(np.searchsorted(fwd, tol, side="right"))
+    if p is q:
+        na = min(na, len(p) // 3)
+        nb = min(nb, len(p) // 3)
+    else:
+        na = min(na, len(p) - 2)
+        nb = min(nb, len(q) - 2)
+    if na < 1 or nb < 1:
+        return None
+    A = P[len(P) - na:]
+    d = np.hypot(A[:, None, 0] - Q[None, :nb, 0], A[:, None, 1] - Q[None, :nb, 1])
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    if d[i, j] > tol:
+        return None
+    return len(p) - na + int(i), int(j)
+
+
+#: At most this many points of each end are searched for an overshoot.
+_ZONE_MAX = 64
+
+
+#: How many joint tolerances from a closed loop a parallel open fragment may run and still be
+#: taken as a duplicate of it (misregistered views of one stretch of surface).
+ALONGSIDE = 4.0
+
+
+#: Fragments with fewer points are judged alongside a loop by nearness alone (their tangents are noise).
+ALONGSIDE_MIN_WAY = 16
+
+
+def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE, outside: str = "absorb") -> list:
+    """Drop open pieces that run alongside a closed loop of the plane, the same way, within
+    ``scale`` joint tolerances everywhere.
+
+    A loop closed by several views is their consensus; a fragment running parallel to it a
+    little beyond the merge tolerance is one view's misregistered (or mixed-pixel) copy of the
+    same stretch. Fragments running the other way (the far face of a thin wall) are kept.
+
+    ``outside`` says what becomes of a fragment alongside a loop but outside its material (on
+    the side the loop calls empty): ``"absorb"`` it like the others, ``"keep"`` it (the
+    views' free space has not judged it yet), or ``"splice"`` it into the loop in place of the
+    stretch it runs beside. The model is the union of what the views saw: a surface a view
+    measured outside a loop, and no view saw through, is the object's; the loop's stretch
+    inside it is a misregistered or short-cut copy.
+    """
+    if outside not in _OUTSIDE:
+        raise InputError(f"outside: {outside!r} is not one of {', '.join(_OUTSIDE)}")
+    loops = [q for q in pieces if q.closed and len(q) >= 3]
+    if not loops or all(p.closed for p in pieces):
+        return pieces
+    starts = np.zeros(len(loops) + 1, np.int64)
+    np.cumsum([len(q) for q in loops], out=starts[1:])
+    P = np.concatenate([q.pts for q in loops]).astype(np.float64)
+    flags = np.ones(len(loops), bool)
+    reach = max(3.0 * float(q.sig.max()) + float(q.fp.max()) for q in loops)
+    out = []
+    spliced = {}
+    for p in pieces:
+        if not p.closed and len(p) >= 2:
+            joint = 3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach
+            if not any_far(_f64(p.pts), P, starts, flags, scale * joint, _SAME_WAY, ALONGSIDE_MIN_WAY):
+                if outside == "absorb" or len(p) < _SPLICE_MIN:
+                    continue
+                k = _outside_of(p, loops, joint)
+                if k is None:
+                    continue
+                if outside == "keep":
+                    out.append(p)
+                    continue
+                loop = spliced.get(k, loops[k])
+                done = _splice(loop, p, scale * joint)
+                if done is not None:
+                    spliced[k] = done
+                continue
+        out.append(p)
+    if spliced:
+        by_id = {id(q): spliced[k] for k, q in enumerate(loops) if k in spliced}
+        out = [by_id.get(id(q), q) for q in out]
+    return out
+
+
+_OUTSIDE = ("absorb", "keep", "splice")
+#: Fragments with fewer points are absorbed, never spliced (their side of the loop is noise:
+#: splicing fragments of 4+ points made 32 bunny loops stray > 0.5 mm, against 27).
+_SPLICE_MIN = ALONGSIDE_MIN_WAY
+
+
+def _outside_of(p: Piece, loops: list, joint: float):
+    """The loop that fragment ``p`` runs outside of (most of its points out of that loop's
+    material, farther than ``joint`` from it), or None."""
+    q = _f64(p.pts)
+    mid = q[len(q) // 2]
+    k = int(np.argmin([np.min(np.hypot(*(_f64(L.pts) - mid).T)) for L in loops]))
+    L = _f64(loops[k].pts)
+    inside = _inside_polygon(q, L)
+    ccw = 0.5 * float(np.sum(L[:, 0] * np.roll(L[:, 1], -1) - np.roll(L[:, 0], -1) * L[:, 1])) > 0
+    out_of_material = inside != ccw  # a CCW outline holds its inside, a CW hole its outside
+    d = _distances_to_loop(q, L)
+    if np.mean(out_of_material & (d > joint)) > 0.5:
+        return k
+    return None
+
+
+def _inside_polygon(q: np.ndarray, L: np.ndarray) -> np.ndarray:
+    return shapely.contains_xy(shapely.Polygon(L).buffer(0), q[:, 0], q[:, 1])
+
+
+def _distances_to_loop(q: np.ndarray, L: np.ndarray) -> np.ndarray:
+    return shapely.distance(shapely.points(q), shapely.LinearRing(L))
+
+
+def _splice(loop: Piece, frag: Piece, reach: float):
+    """``loop`` with the stretch between the vertices nearest ``frag``'s ends replaced by
+    ``frag`` (which runs the loop's way), or None when that stretch is not one ``frag`` runs
+    beside (its ends farther than ``reach``, or much longer than ``frag``)."""
+    L = _f64(loop.pts)
+    n = len(L)
+    d0 = np.hypot(*(L - _f64(frag.pts[0])).T)
+    d1 = np.hypot(*(L - _f64(frag.pts[-1])).T)
+    i0, i1 = int(np.argmin(d0)), int(np.argmin(d1))
+    if d0[i0] > reach or d1[i1] > reach:
+        return None
+    seg = np.hypot(*(np.roll(L, -1, axis=0) - L).T)
+    stretch = (np.cumsum(np.roll(seg, -i0))[(i1 - i0) % n - 1] if (i1 - i0) % n else 0.0)
+    if stretch > 2.0 * frag.length + 2.0 * reach or stretch > 0.5 * seg.sum():
+        return None
+    keep = list((i1 + 1 + np.arange((i0 - i1 - 1) % n)) % n)  # the rest of the loop, its own way
+    F = _f64(frag.pts)
+    # Loop vertices next to the junctions that would make the outline turn back on itself
+    # (the replaced stretch ran inside the fragment's ends) go with the stretch.
+    while len(keep) > 2 and np.dot(L[keep[0]] - F[-1], L[keep[1]] - L[keep[0]]) < 0:
+        keep.pop(0)
+    while len(keep) > 2 and np.dot(L[keep[-1]] - L[keep[-2]], F[0] - L[keep[-1]]) < 0:
+        keep.pop()
+    if len(keep) < 3:
+        return None
+    keep = np.array(keep)
+    rest = Piece(loop.pts[keep], loop.w[keep], loop.fp[keep], loop.sig[keep])
+    return _concat([frag, rest], closed=True)
