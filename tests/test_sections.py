@@ -449,3 +449,69 @@ def test_family_maps_many_points_like_each_plane():
         expect2 = np.array([family[i].to_2d(family[i].origin + d[None])[0] for i, d in zip(k, v)])
         assert np.allclose(family.to_3d(k, q), expect3, atol=1e-12)
         assert np.allclose(family.in_plane(k, v), expect2, atol=1e-12)
+
+
+def test_two_threads_trace_the_same_curves_as_one_pass(seed_scene, monkeypatch):
+    """A parallel family's levels traced on two threads (lower and upper halves) give every
+    plane exactly the curves, in the order, one pass gives."""
+    import crossview.sections.extract as ex
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[1])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
+    split_calls = []
+    real_split = ex._level_split
+
+    def spy(*args):
+        split_calls.append(real_split(*args))
+        return split_calls[-1]
+
+    monkeypatch.setattr(ex, "_level_split", spy)
+    threaded = cv.extract_sections(view, planes)
+    assert split_calls and split_calls[0] is not None  # this view is large enough to be split
+    monkeypatch.setattr(ex, "_level_split", lambda *args: None)
+    single = cv.extract_sections(view, planes)
+    for k in range(len(planes)):
+        assert len(threaded[k]) == len(single[k])
+        for a, b in zip(threaded[k], single[k]):
+            assert a.closed == b.closed and a.end_reasons == b.end_reasons
+            assert np.array_equal(a.points, b.points) and np.array_equal(a.pixels, b.pixels)
+
+
+def test_level_split_halves_the_entries():
+    import crossview.sections.extract as ex
+
+    rng = np.random.default_rng(3)
+    k0 = rng.integers(0, 90, 50000)
+    counts = rng.integers(1, 4, 50000)
+    split = ex._level_split(k0, counts, 100)
+    per_level = np.zeros(100, np.int64)
+    for a, c in zip(k0, counts):
+        per_level[a:a + c] += 1
+    lower = per_level[:split].sum() / per_level.sum()
+    assert 0.45 < lower < 0.55
+    assert ex._level_split(k0[:100], counts[:100], 100) is None  # too few to be worth a thread
+    assert ex._level_split(k0, counts, 1) is None  # one level cannot be split
+
+
+def _count_points(view, planes, queue):
+    s = cv.extract_sections(view, planes)
+    queue.put(sum(len(c) for k in range(len(planes)) for c in s[k]))
+
+
+def test_a_forked_child_extracts_with_its_own_thread(seed_scene):
+    """The tracing thread does not survive a fork; the child must not wait for it."""
+    import multiprocessing as mp
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[1])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
+    s = cv.extract_sections(view, planes)  # the parent's pool exists now
+    expected = sum(len(c) for k in range(len(planes)) for c in s[k])
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_count_points, args=(view, planes, queue))
+    child.start()
+    child.join(30)
+    if child.is_alive():
+        child.kill()
+        pytest.fail("the forked child hung waiting for the parent's tracing thread")
+    assert child.exitcode == 0 and queue.get(timeout=5) == expected

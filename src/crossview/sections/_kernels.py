@@ -31,7 +31,7 @@ REASONS = ("closed", "border", "missing", "jump", "bound")
 _NB = np.array([[-1, 0, 2], [0, 1, 3], [1, 0, 0], [0, -1, 1]], np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def band_field(r, dx, dy, dz, n, c0, levels_ext, lut, lut_lo, lut_w, eps_rel, tile_mask, tile, band):
     """band[i, j] = number of levels the sample lies above (-1 = no return), on the marked tiles.
 
@@ -59,7 +59,7 @@ def band_field(r, dx, dy, dz, n, c0, levels_ext, lut, lut_lo, lut_w, eps_rel, ti
                     band[i, j] = k if ri > 0.0 else -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, tile_mask, tile, band):
     """band_field for evenly spaced levels ``first + k / inv_step``: pure arithmetic, vectorises.
 
@@ -81,7 +81,7 @@ def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, ti
                     band[i, j] = np.int32(q) if ri > 0.0 else -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def candidate_cells(band, tile_mask, tile, out):
     """out[cell] = 1 where at least three corners are valid and their bands differ (vectorisable)."""
     H, W = band.shape
@@ -143,7 +143,7 @@ def _cell_state(r, ang_h, ang_v, tan_max, slack, blocked, i, j):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates):
     """Pass 1: of the candidate cells (sorted flat ids), the usable ones, with their level ranges.
 
@@ -251,10 +251,15 @@ def _saddle_centre(r, dx, dy, dz, n, c0, eps_rel, i, j, L):
     return 1 if 0.25 * fm > L + eps_rel * 0.25 * rm else 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, slack, blocked, levels,
-                 rows, cols, k0s, counts, kinds, row_start):
-    """Pass 2: follow every crossing segment into ordered polylines.
+                 rows, cols, k0s, counts, kinds, row_start, starts, visited, k_lo, k_hi):
+    """Pass 2: follow every crossing segment of levels k_lo <= k < k_hi into ordered polylines.
+
+    ``starts`` (M + 1,) is the prefix sum of ``counts`` (cell a's entries are
+    starts[a]:starts[a + 1], one per level it spans) and ``visited`` (2 * starts[M],)
+    bool the walk's marks, shared by calls on disjoint level ranges (each marks
+    only its own levels' entries, so two threads may trace two ranges at once).
 
     Returns
     -------
@@ -274,12 +279,9 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     """
     H, W = band.shape
     M = rows.shape[0]
-    starts = np.empty(M + 1, np.int64)
-    starts[0] = 0
+    n_entries = 0  # this range's entries: the capacity of the walk's buffers
     for a in range(M):
-        starts[a + 1] = starts[a] + counts[a]
-    n_entries = starts[M]
-    visited = np.zeros(2 * n_entries, np.bool_)
+        n_entries += max(min(k0s[a] + counts[a], k_hi) - max(k0s[a], k_lo), 0)
     # Crossings found by the walk, as (cell row, cell col, edge code, level); points come after.
     cap = 4 * n_entries + 16
     rec = np.empty((cap, 4), np.int64)
@@ -296,7 +298,7 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
         i0 = rows[a0]
         j0 = cols[a0]
         kind0 = kinds[a0]
-        for k in range(k0s[a0], k0s[a0] + counts[a0]):
+        for k in range(max(k0s[a0], k_lo), min(k0s[a0] + counts[a0], k_hi)):
             L = levels[k]
             for s0 in range(1 if kind0 >= 0 else 2):
                 if visited[2 * (starts[a0] + k - k0s[a0]) + s0]:
@@ -430,7 +432,7 @@ def trace_curves(band, r, dx, dy, dz, n, c0, eps_rel, ang_h, ang_v, tan_max, sla
     return pts, pix, rng, offsets[: n_cur + 1], level[:n_cur], closed[:n_cur], reasons[:n_cur]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, tan_max, slack):
     """Sub-pixel crossing of each (cell row, cell col, edge, level) record.
 

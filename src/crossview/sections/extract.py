@@ -10,6 +10,7 @@ docs/sections.md for the algebra.
 from __future__ import annotations
 
 import math
+import os
 from functools import lru_cache
 
 import numpy as np
@@ -214,9 +215,62 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
         K.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, tile_mask, tile, band)
     flags = np.zeros((H - 1) * (W - 1), np.bool_)
     K.candidate_cells(band, tile_mask, tile, flags)
-    candidates = np.flatnonzero(flags)
-    active = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates)
-    return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels, *active)
+    active = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags))
+    counts = active[3]
+    starts = np.zeros(len(counts) + 1, np.int64)
+    np.cumsum(counts, out=starts[1:])
+    visited = np.zeros(2 * int(starts[-1]), np.bool_)
+
+    def trace(k_lo, k_hi):
+        return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
+                              *active, starts, visited, k_lo, k_hi)
+
+    split = _level_split(active[2], counts, len(levels))
+    if split is None:
+        return trace(0, len(levels))
+    # Curves never leave their level: two threads trace the lower and the upper levels (the
+    # kernel releases the GIL). Each plane's curves come out in the same order as from one pass.
+    lower = _threads().submit(trace, 0, split)
+    upper = trace(split, len(levels))
+    return _join_traces(lower.result(), upper)
+
+
+#: Below this many crossing entries one thread traces them all (a thread costs ~0.1 ms).
+_SPLIT_MIN = 20000
+
+
+def _level_split(k0s, counts, n_levels):
+    """The level splitting a trace's entries in two halves, or None when it is not worth it."""
+    total = int(counts.sum())
+    if n_levels < 2 or total < _SPLIT_MIN:
+        return None
+    per_level = np.zeros(n_levels + 1, np.int64)  # entries per level, from each cell's level range
+    np.add.at(per_level, k0s, 1)
+    np.add.at(per_level, k0s + counts, -1)
+    cum = np.cumsum(np.cumsum(per_level)[:-1])
+    split = int(np.searchsorted(cum, total // 2)) + 1
+    return split if 0 < split < n_levels else None
+
+
+@lru_cache(maxsize=1)
+def _threads():
+    from concurrent.futures import ThreadPoolExecutor
+
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-trace")
+
+
+# A forked child has the pool object but not its thread: it makes its own.
+os.register_at_fork(after_in_child=_threads.cache_clear)
+
+
+def _join_traces(a, b):
+    """One trace's outputs from two level ranges' (points, pixels, ranges, offsets, levels, closed, reasons)."""
+    pts = np.concatenate([a[0], b[0]])
+    pix = np.concatenate([a[1], b[1]])
+    rng = np.concatenate([a[2], b[2]])
+    offsets = np.concatenate([a[3], b[3][1:] + a[3][-1]])
+    return (pts, pix, rng, offsets, np.concatenate([a[4], b[4]]), np.concatenate([a[5], b[5]]),
+            np.concatenate([a[6], b[6]]))
 
 
 def _uniform_step(levels: np.ndarray):
