@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import os
 import time
 from dataclasses import dataclass
 
@@ -19,6 +21,20 @@ from .pieces import Piece, merge_curve
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
+
+
+#: Views with at least this many pixels are hashed beside their extraction.
+_HASH_ASIDE = 1 << 18
+
+
+@functools.lru_cache(maxsize=1)
+def _hasher():
+    from concurrent.futures import ThreadPoolExecutor
+
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-hash")
+
+
+os.register_at_fork(after_in_child=_hasher.cache_clear)
 
 
 @dataclass(frozen=True)
@@ -108,10 +124,19 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        key = self.view_hash(view)
+        if sections is None and view.ranges.size >= _HASH_ASIDE:
+            # A large view's content hash (~3 ms a megapixel) is taken on a second thread
+            # while the extraction's first, single-threaded passes run; a repeated view then
+            # costs its extraction before it is skipped.
+            pending = _hasher().submit(self.view_hash, view)
+            t0 = time.perf_counter()
+            sections = extract_sections(view, self.planes)
+            key = pending.result()
+        else:
+            key = self.view_hash(view)
+            t0 = time.perf_counter()
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
-        t0 = time.perf_counter()
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
