@@ -104,7 +104,7 @@ def main():
     t_base, base = best(lambda: cartesian_baseline(view, planes), max(1, args.repeat // 3))
     acc_dev = accuracy(scene.solid, planes, [[c.points2d for c in s] for s in sections])
     acc_base = accuracy(scene.solid, planes, base)
-    print("seed example, view 1 at 1024 x 1024, 120 planes z = 0.25 .. 59.75, single-threaded numba kernels")
+    print("seed example, view 1 at 1024 x 1024, 120 planes z = 0.25 .. 59.75, numba kernels (tracing on two threads)")
     print(f"  device frame : {t_dev * 1e3:8.1f} ms   {acc_dev[2]:6d} points, {acc_dev[0] * 100:.2f}% within "
           f"0.02 mm, p99 {acc_dev[1]:.4f} mm   (target < 30 ms)")
     print(f"  Cartesian    : {t_base * 1e3:8.1f} ms   {acc_base[2]:6d} points, {acc_base[0] * 100:.2f}% within "
