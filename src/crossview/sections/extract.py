@@ -244,10 +244,9 @@ def _level_split(k0s, counts, n_levels):
     total = int(counts.sum())
     if n_levels < 2 or total < _SPLIT_MIN:
         return None
-    per_level = np.zeros(n_levels + 1, np.int64)  # entries per level, from each cell's level range
-    np.add.at(per_level, k0s, 1)
-    np.add.at(per_level, k0s + counts, -1)
-    cum = np.cumsum(np.cumsum(per_level)[:-1])
+    # entries per level: each cell spans levels k0 .. k0 + count - 1 (starts minus stops, summed)
+    per_level = np.bincount(k0s, minlength=n_levels + 1) - np.bincount(k0s + counts, minlength=n_levels + 1)
+    cum = np.cumsum(np.cumsum(per_level)[:n_levels])
     split = int(np.searchsorted(cum, total // 2)) + 1
     return split if 0 < split < n_levels else None
 
