@@ -277,3 +277,17 @@ def test_overshooting_ends_are_cut_and_joined():
     # an honest gap (ends 3 mm apart, nothing passing near) stays open
     (still_open,) = close_small_gaps([piece(np.array([at(10.0, a) for a in t[3:-3]]))])
     assert not still_open.closed
+
+
+def test_work_beside_the_fusion_changes_nothing(seed_views, monkeypatch):
+    """The hash and the free-space map made on the second thread give the very model made
+    on one thread."""
+    import crossview.model.model as mm
+
+    assert seed_views[0].ranges.size >= mm._ASIDE_MIN  # the seed's views take the threaded path
+    aside = build(seed_views)[0].state()
+    monkeypatch.setattr(mm, "_ASIDE_MIN", 1 << 62)
+    inline = build(seed_views)[0].state()
+    assert aside.keys() == inline.keys()
+    for key in aside:
+        assert np.array_equal(np.asarray(aside[key]), np.asarray(inline[key])), key

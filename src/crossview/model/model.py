@@ -23,18 +23,19 @@ from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
 
-#: Views with at least this many pixels are hashed beside their extraction.
-_HASH_ASIDE = 1 << 18
+#: Views with at least this many pixels are hashed beside their extraction, and their
+#: free-space map made beside the fusion (a thread's cost is ~0.1 ms).
+_ASIDE_MIN = 1 << 18
 
 
 @functools.lru_cache(maxsize=1)
-def _hasher():
+def _aside():
     from concurrent.futures import ThreadPoolExecutor
 
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-hash")
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-aside")
 
 
-os.register_at_fork(after_in_child=_hasher.cache_clear)
+os.register_at_fork(after_in_child=_aside.cache_clear)
 
 
 @dataclass(frozen=True)
@@ -124,11 +125,11 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        if sections is None and view.ranges.size >= _HASH_ASIDE:
+        if sections is None and view.ranges.size >= _ASIDE_MIN:
             # A large view's content hash (~3 ms a megapixel) is taken on a second thread
             # while the extraction's first, single-threaded passes run; a repeated view then
             # costs its extraction before it is skipped.
-            pending = _hasher().submit(self.view_hash, view)
+            pending = _aside().submit(self.view_hash, view)
             t0 = time.perf_counter()
             sections = extract_sections(view, self.planes)
             key = pending.result()
@@ -144,6 +145,9 @@ class CrossSectionModel:
         gaps_before = len(self.gaps())
         step = view.device.angular_step()
 
+        # The view's free-space map (a numba scatter over its pixels) is made on the second
+        # thread while this one fuses the planes (Python, one core).
+        pending_free = _aside().submit(FreeSpaceMap.from_view, view) if view.ranges.size >= _ASIDE_MIN else None
         new_by_plane = observations(sections, self.planes, view, step, sigma_r)
 
         def fuse_plane(k):
@@ -161,7 +165,7 @@ class CrossSectionModel:
             return added, new_len
 
         results = [fuse_plane(k) for k in new_by_plane]
-        free = FreeSpaceMap.from_view(view)
+        free = pending_free.result() if pending_free is not None else FreeSpaceMap.from_view(view)
         if free is not None:
             self._free.append(free)
         self._carve()
