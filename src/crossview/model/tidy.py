@@ -68,9 +68,7 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
     while changed:
         changed = False
         # (head x, head y, head fp, head sig, tail x, tail y, tail fp, tail sig) as floats: scalar work
-        ends = [None if p.closed or len(p) < 2 else
-                tuple(float(v) for v in (*p.pts[0], p.fp[0], p.sig[0], *p.pts[-1], p.fp[-1], p.sig[-1]))
-                for p in out]
+        ends = [None if p.closed or len(p) < 2 else _end_values(p) for p in out]
         for trim in (False, True):
             for a, p in enumerate(out):
                 e = ends[a]
@@ -106,6 +104,13 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
             if changed:
                 break
     return out
+
+
+def _end_values(p: Piece) -> tuple:
+    """(head x, head y, head fp, head sig, tail x, tail y, tail fp, tail sig) as floats."""
+    a, f, g = p.pts, p.fp, p.sig
+    return (float(a[0, 0]), float(a[0, 1]), float(f[0]), float(g[0]),
+            float(a[-1, 0]), float(a[-1, 1]), float(f[-1]), float(g[-1]))
 
 
 def _overshoots(p: Piece, q: Piece, tol: float):
