@@ -438,7 +438,7 @@ def test_sections_cli(seed_scene, tmp_path, capsys):
 
 
 def test_family_maps_many_points_like_each_plane():
-    """PlaneFamily.to_3d / in_plane agree with each plane's own to_3d / to_2d (shared and own axes)."""
+    """PlaneFamily.to_3d / in_plane / to_2d_all agree with each plane's own to_3d / to_2d (shared and own axes)."""
     rng = np.random.default_rng(5)
     for family in (cv.ParallelPlanes.from_range([1, 2, 3], -5.0, 5.0, 1.0),
                    cv.RadialPlanes.evenly([0, 0, 0], [0, 0, 1], 7)):
@@ -449,6 +449,9 @@ def test_family_maps_many_points_like_each_plane():
         expect2 = np.array([family[i].to_2d(family[i].origin + d[None])[0] for i, d in zip(k, v)])
         assert np.allclose(family.to_3d(k, q), expect3, atol=1e-12)
         assert np.allclose(family.in_plane(k, v), expect2, atol=1e-12)
+        point = rng.normal(size=3) * 10
+        each = np.array([plane.to_2d(point[None])[0] for plane in family])
+        assert np.allclose(family.to_2d_all(point), each, atol=1e-12)
 
 
 def test_two_threads_trace_the_same_curves_as_one_pass(seed_scene, monkeypatch):

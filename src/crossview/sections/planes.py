@@ -78,6 +78,13 @@ class PlaneFamily:
             return d @ uv[0].T
         return np.einsum("nj,nij->ni", d, uv[plane])
 
+    def to_2d_all(self, point) -> np.ndarray:
+        """(K, 2) float64: the (3,) ``point``'s coordinates in every plane's (u, v), plane k's
+        as ``self[k].to_2d(point)``. An in-plane vector from the point to a point with plane
+        coordinates q on plane k is ``q - to_2d_all(point)[k]``."""
+        uv, origins, _ = self._frames
+        return np.einsum("kij,kj->ki", uv, np.asarray(point, float).reshape(1, 3) - origins)
+
     def to_dict(self) -> dict:
         raise NotImplementedError
 
