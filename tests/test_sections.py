@@ -455,8 +455,8 @@ def test_family_maps_many_points_like_each_plane():
 
 
 def test_two_threads_trace_the_same_curves_as_one_pass(seed_scene, monkeypatch):
-    """A parallel family's levels traced on two threads (lower and upper halves) give every
-    plane exactly the curves, in the order, one pass gives."""
+    """A parallel family's image prepared in two halves and its levels traced on two threads
+    (lower and upper halves) give every plane exactly the curves, in the order, one thread gives."""
     import crossview.sections.extract as ex
 
     view = seed_scene.scan_sensor(seed_scene.sensors[1])
@@ -471,7 +471,9 @@ def test_two_threads_trace_the_same_curves_as_one_pass(seed_scene, monkeypatch):
     monkeypatch.setattr(ex, "_level_split", spy)
     threaded = cv.extract_sections(view, planes)
     assert split_calls and split_calls[0] is not None  # this view is large enough to be split
+    assert view.ranges.size >= ex._HALVES_MIN  # the first passes run on two halves too
     monkeypatch.setattr(ex, "_level_split", lambda *args: None)
+    monkeypatch.setattr(ex, "_HALVES_MIN", 1 << 62)
     single = cv.extract_sections(view, planes)
     for k in range(len(planes)):
         assert len(threaded[k]) == len(single[k])

@@ -206,16 +206,33 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     r, (dirs, ang_h, ang_v, _, _, soa, _), tan_max, slack, blocked = ctx
     H, W = r.shape
     step = _uniform_step(levels)
-    if step is not None:
-        K.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, tile_mask,
-                             tile, band)
-    else:
+    if step is None:
         lut, lut_lo, lut_w = _levels_lut(levels)
         levels_ext = np.append(levels, np.inf)
-        K.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, tile_mask, tile, band)
     flags = np.zeros((H - 1) * (W - 1), np.bool_)
-    K.candidate_cells(band, tile_mask, tile, flags)
-    active = K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags))
+
+    def cells(mask, size, rows):
+        """band on the tiles of ``mask``, then the active cells among cell rows ``rows``."""
+        if step is not None:
+            K.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, mask,
+                                 size, band)
+        else:
+            K.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
+        K.candidate_cells(band, mask, size, flags)
+        a, b = rows[0] * (W - 1), rows[1] * (W - 1)
+        return K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags[a:b]) + a)
+
+    if tile_mask.size == 1 and H * W >= _HALVES_MIN and H >= 64:
+        # A large image in one pass: its upper and lower halves on two threads (each writes its
+        # own rows of band and flags, and the one row both write gets the same values).
+        half = (H + 1) // 2
+        upper_tiles = np.zeros((2, -(-W // half)), np.bool_)
+        upper_tiles[0] = True
+        upper = _threads().submit(cells, upper_tiles, half, (0, half))
+        lower = cells(~upper_tiles, half, (half, H - 1))
+        active = _join_active(upper.result(), lower)
+    else:
+        active = cells(tile_mask, tile, (0, H - 1))
     counts = active[3]
     starts = np.zeros(len(counts) + 1, np.int64)
     np.cumsum(counts, out=starts[1:])
@@ -235,6 +252,8 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     return _join_traces(lower.result(), upper)
 
 
+#: Images with fewer pixels are prepared on one thread.
+_HALVES_MIN = 1 << 18
 #: Below this many crossing entries one thread traces them all (a thread costs ~0.1 ms).
 _SPLIT_MIN = 20000
 
@@ -260,6 +279,12 @@ def _threads():
 
 # A forked child has the pool object but not its thread: it makes its own.
 os.register_at_fork(after_in_child=_threads.cache_clear)
+
+
+def _join_active(a, b):
+    """find_active_cells' (rows, cols, k0, count, kinds, row_start) of the upper cell rows ``a``
+    and the lower ``b`` as one (row_start counts the cells in the rows above each row)."""
+    return tuple(np.concatenate([x, y]) for x, y in zip(a[:5], b[:5])) + (a[5] + b[5],)
 
 
 def _join_traces(a, b):
