@@ -280,8 +280,8 @@ def test_overshooting_ends_are_cut_and_joined():
 
 
 def test_work_beside_the_fusion_changes_nothing(seed_views, monkeypatch):
-    """The hash and the free-space map made on the second thread give the very model made
-    on one thread."""
+    """The free-space map made on the second thread, beside the fusion, gives the very model
+    made on one thread."""
     import crossview.model.model as mm
 
     assert seed_views[0].ranges.size >= mm._ASIDE_MIN  # the seed's views take the threaded path

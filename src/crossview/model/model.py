@@ -23,8 +23,9 @@ from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
 
-#: Views with at least this many pixels are hashed beside their extraction, and their
-#: free-space map made beside the fusion (a thread's cost is ~0.1 ms).
+#: Views with at least this many pixels have their free-space map made beside the fusion (a
+#: thread's cost is ~0.1 ms). (Their content hash beside the extraction was tried: no gain
+#: once the extraction itself runs on both cores.)
 _ASIDE_MIN = 1 << 18
 
 
@@ -125,19 +126,10 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        if sections is None and view.ranges.size >= _ASIDE_MIN:
-            # A large view's content hash (~3 ms a megapixel) is taken on a second thread
-            # while the extraction's first, single-threaded passes run; a repeated view then
-            # costs its extraction before it is skipped.
-            pending = _aside().submit(self.view_hash, view)
-            t0 = time.perf_counter()
-            sections = extract_sections(view, self.planes)
-            key = pending.result()
-        else:
-            key = self.view_hash(view)
-            t0 = time.perf_counter()
+        key = self.view_hash(view)
         if key in self._seen:
             return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        t0 = time.perf_counter()
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
