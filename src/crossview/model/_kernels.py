@@ -373,12 +373,13 @@ def median(a):
 
 
 @njit(cache=True, nogil=True)
-def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r, leap):
+def observation_weights(q, sensor2d, ranges, offsets, has_ends, step, sigma_r, leap):
     """Footprint, position sigma and weight of each point of a view's new curves.
 
     ``q`` (N, 2) plane coordinates of all the curves, one after the other (curve c is
-    ``offsets[c]:offsets[c + 1]``), ``beam`` (N, 2) the in-plane components of each point's
-    beam (point minus sensor position), ``has_ends`` (C,) whether curve c is open. A range
+    ``offsets[c]:offsets[c + 1]``), ``sensor2d`` (C, 2) the sensor's position in curve c's
+    plane coordinates (a point's in-plane beam is q minus it), ``has_ends`` (C,) whether
+    curve c is open. A range
     error moves a point across the contour by sigma_r / cos(angle between beam and contour
     normal); the last three points at each end of an open curve are down-weighted (grazing
     samples and mixed pixels live there). ``leaps`` (C,) counts each curve's segments longer
@@ -399,8 +400,10 @@ def observation_weights(q, beam, ranges, offsets, has_ends, step, sigma_r, leap)
             tx = q[b, 0] - q[a, 0]
             ty = q[b, 1] - q[a, 1]
             tn = max(np.sqrt(tx * tx + ty * ty), 1e-12)
-            bn = max(np.sqrt(beam[i, 0] ** 2 + beam[i, 1] ** 2), 1e-12)
-            cos = abs(beam[i, 0] * -ty + beam[i, 1] * tx) / (tn * bn)
+            bx = q[i, 0] - sensor2d[c, 0]
+            by = q[i, 1] - sensor2d[c, 1]
+            bn = max(np.sqrt(bx * bx + by * by), 1e-12)
+            cos = abs(bx * -ty + by * tx) / (tn * bn)
             cos = min(max(cos, 0.1), 1.0)
             sig[i] = np.sqrt((sigma_r / cos) ** 2 + (0.05 * fp[i]) ** 2)
             w[i] = 1.0 / sig[i] ** 2

@@ -285,7 +285,8 @@ class CrossSectionModel:
         cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
         rows, cols = linear_sum_assignment(cost) if len(opened) > 1 else ([0], [0])
         pl = self.planes[k]
-        return [Gap(k, pl.to_3d(tails[a]), pl.to_3d(heads[b]), float(cost[a, b]),
+        tails3, heads3 = pl.to_3d(tails), pl.to_3d(heads)  # all ends at once
+        return [Gap(k, tails3[a], heads3[b], float(cost[a, b]),
                     (opened[a].tail or "missing", opened[b].head or "missing")) for a, b in zip(rows, cols)]
 
     def plane_completeness(self, k: int) -> float:

@@ -34,11 +34,10 @@ def observations(sections: Sections, planes, view: RangeImage, step: float, sigm
         return {}
     offsets = np.array([0, *itertools.accumulate(len(c) for _, c in curves)], np.int64)
     q = np.concatenate([c.points2d for _, c in curves])
-    # in-plane components of each point's beam (from the sensor to the point), each in its own
-    # plane's axes: the point's plane coordinates minus the sensor's on that plane
-    plane_of = np.repeat(np.array([k for k, _ in curves]), np.diff(offsets))
-    beam = q - planes.to_2d_all(view.pose.translation)[plane_of]
-    fp, sig, w, leaps = observation_weights(q, beam, np.concatenate([c.ranges for _, c in curves]), offsets,
+    # a point's in-plane beam (from the sensor to it) is its plane coordinates minus the
+    # sensor's on that plane
+    sensor2d = planes.to_2d_all(view.pose.translation)[np.array([k for k, _ in curves])]
+    fp, sig, w, leaps = observation_weights(q, sensor2d, np.concatenate([c.ranges for _, c in curves]), offsets,
                                             np.array([not c.closed for _, c in curves]), float(step),
                                             float(sigma_r), _LEAP)
     out: dict[int, list] = {}
