@@ -134,10 +134,10 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
         return [new], new.length
     # The pieces as one float64 array each; the fold updates them in place.
     starts = np.array([0, *itertools.accumulate(len(p) for p in open_or_closed)], np.int64)
-    P = np.concatenate([p.pts for p in open_or_closed]).astype(np.float64)
-    Pw = np.concatenate([p.w for p in open_or_closed]).astype(np.float64)
-    Pfp = np.concatenate([p.fp for p in open_or_closed]).astype(np.float64)
-    Psig = np.concatenate([p.sig for p in open_or_closed]).astype(np.float64)
+    P = np.concatenate([p.pts for p in open_or_closed], dtype=np.float64)  # (one pass: copy and convert)
+    Pw = np.concatenate([p.w for p in open_or_closed], dtype=np.float64)
+    Pfp = np.concatenate([p.fp for p in open_or_closed], dtype=np.float64)
+    Psig = np.concatenate([p.sig for p in open_or_closed], dtype=np.float64)
     closed = np.array([p.closed for p in open_or_closed])
     runs, index_of = merge_core(_f64(new.pts), _f64(new.w), _f64(new.fp), _f64(new.sig), P, Pw, Pfp, Psig,
                                 starts, closed, _SAME_WAY, _MIN_RUN, _END_SLACK)
