@@ -269,25 +269,37 @@ class CrossSectionModel:
     def gaps(self, plane: int | None = None) -> list[Gap]:
         """Every open end pair: each piece's tail to the head that follows it on its plane."""
         ks = range(len(self.planes)) if plane is None else [plane]
-        out = []
-        for k in ks:
-            if k not in self._gaps:
-                self._gaps[k] = self._plane_gaps(k)
-            out.extend(self._gaps[k])
-        return out
+        missing = [k for k in ks if k not in self._gaps]
+        if missing:
+            self._gaps.update(self._planes_gaps(missing))
+        return [g for k in ks for g in self._gaps[k]]
 
-    def _plane_gaps(self, k: int) -> list[Gap]:
-        opened = [p for p in self._pieces[k] if not p.closed]
-        if not opened:
-            return []
-        tails = np.array([p.pts[-1] for p in opened], float)
-        heads = np.array([p.pts[0] for p in opened], float)
-        cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
-        rows, cols = linear_sum_assignment(cost) if len(opened) > 1 else ([0], [0])
-        pl = self.planes[k]
-        tails3, heads3 = pl.to_3d(tails), pl.to_3d(heads)  # all ends at once
-        return [Gap(k, tails3[a], heads3[b], float(cost[a, b]),
-                    (opened[a].tail or "missing", opened[b].head or "missing")) for a, b in zip(rows, cols)]
+    def _planes_gaps(self, ks) -> dict:
+        """{plane: its gaps} for planes ``ks``: each plane's tails matched to its heads (the
+        assignment of least total distance), all ends taken to 3-D in one call."""
+        pairs = []  # (plane, tail piece, head piece, gap length)
+        out = {}
+        for k in ks:
+            opened = [p for p in self._pieces[k] if not p.closed]
+            out[k] = []
+            if len(opened) == 1:
+                p = opened[0]
+                pairs.append((k, p, p, float(np.hypot(*(p.pts[-1].astype(float) - p.pts[0])))))
+            elif opened:
+                tails = np.array([p.pts[-1] for p in opened], float)
+                heads = np.array([p.pts[0] for p in opened], float)
+                cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
+                rows, cols = linear_sum_assignment(cost)
+                pairs.extend((k, opened[a], opened[b], float(cost[a, b])) for a, b in zip(rows, cols))
+        if not pairs:
+            return out
+        plane_of = np.array([k for k, *_ in pairs] * 2)
+        ends = np.array([t.pts[-1] for _, t, _, _ in pairs] + [h.pts[0] for _, _, h, _ in pairs], float)
+        xyz = self.planes.to_3d(plane_of, ends)
+        n = len(pairs)
+        for i, (k, t, h, length) in enumerate(pairs):
+            out[k].append(Gap(k, xyz[i], xyz[n + i], length, (t.tail or "missing", h.head or "missing")))
+        return out
 
     def plane_completeness(self, k: int) -> float:
         measured = sum(p.length for p in self._pieces[k])
