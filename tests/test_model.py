@@ -291,3 +291,24 @@ def test_work_beside_the_fusion_changes_nothing(seed_views, monkeypatch):
     assert aside.keys() == inline.keys()
     for key in aside:
         assert np.array_equal(np.asarray(aside[key]), np.asarray(inline[key])), key
+
+
+def test_repeats_are_found_by_their_full_hash_behind_the_fingerprint(seed_views):
+    """A view whose fingerprint (a sample of its ranges) matches a fused one is judged by its
+    full content hash: a true repeat is skipped, a view differing only outside the sample is
+    fused, and a model rebuilt from its state (no fingerprints) still skips repeats."""
+    model = cv.CrossSectionModel(PLANES)
+    model.update(seed_views[0])
+    assert len(model._seen[0]) == 64  # the full SHA-256, taken beside the fusion
+    assert model._seen[0] == cv.CrossSectionModel.view_hash(seed_views[0])
+    ranges = np.array(seed_views[0].ranges)
+    row = next(i for i in range(1, ranges.shape[0]) if i % 5 and np.isfinite(ranges[i]).any())
+    col = int(np.flatnonzero(np.isfinite(ranges[row]))[0])
+    ranges[row, col] += 1e-3  # outside the fingerprint's sample (every 5th row)
+    twin = seed_views[0].with_ranges(ranges)
+    assert model.view_fingerprint(twin) == model.view_fingerprint(seed_views[0])
+    assert model.update(seed_views[0]).skipped
+    assert not model.update(twin).skipped
+    restored = cv.CrossSectionModel.from_state(PLANES, model.state())
+    assert restored.update(seed_views[0]).skipped and restored.update(twin).skipped
+    assert not restored.update(seed_views[1]).skipped

@@ -23,9 +23,9 @@ from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 
 
-#: Views with at least this many pixels have their free-space map made beside the fusion (a
-#: thread's cost is ~0.1 ms). (Their content hash beside the extraction was tried: no gain
-#: once the extraction itself runs on both cores.)
+#: Views with at least this many pixels have their free-space map, and (when they are new for
+#: certain) their content hash, made beside the fusion (a thread's cost is ~0.1 ms). (The
+#: hash beside the extraction was tried: no gain once the extraction runs on both cores.)
 _ASIDE_MIN = 1 << 18
 
 
@@ -103,6 +103,7 @@ class CrossSectionModel:
         self.units = units
         self._pieces: list[list[Piece]] = [[] for _ in range(len(self.planes))]
         self._seen: list[str] = []  # content hashes of the views fused, in order
+        self._quick: list[str] = []  # their fingerprints (views fused since this object was made)
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
@@ -117,6 +118,16 @@ class CrossSectionModel:
         h.update(repr(view.device.to_dict()).encode())
         return h.hexdigest()
 
+    @staticmethod
+    def view_fingerprint(view: RangeImage) -> str:
+        """A quick hash of a view's pose, device and every 7th range of every 5th row: equal
+        views have equal fingerprints (different fingerprints: different views)."""
+        h = hashlib.sha256()
+        h.update(np.ascontiguousarray(view.ranges[::5, ::7]).tobytes())
+        h.update(view.pose.matrix.tobytes())
+        h.update(repr(view.device.to_dict()).encode())
+        return h.hexdigest()
+
     def update(self, view: RangeImage, sections: Sections | None = None) -> UpdateSummary:
         """Fuse one view: S_n = S_(n-1) OR s_n on every plane; then the open pieces lose what
         any fused view saw through (free-space carving, docs/model.md)."""
@@ -126,9 +137,15 @@ class CrossSectionModel:
             self.units = view.units
         elif view.units != self.units:
             raise InputError(f"view {view.name!r}: units {view.units!r} differ from the model's {self.units!r}")
-        key = self.view_hash(view)
-        if key in self._seen:
-            return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        # A repeated view has a repeated fingerprint (a hash of a sample of the content). When
+        # every fused view's fingerprint is known and none matches, this view is new for
+        # certain, and its full content hash is taken beside the fusion instead of before it.
+        quick = self.view_fingerprint(view)
+        key = None
+        if len(self._quick) != len(self._seen) or quick in self._quick or view.ranges.size < _ASIDE_MIN:
+            key = self.view_hash(view)
+            if key in self._seen:
+                return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
         t0 = time.perf_counter()
         if sections is None:
             sections = extract_sections(view, self.planes)
@@ -137,8 +154,10 @@ class CrossSectionModel:
         gaps_before = len(self.gaps())
         step = view.device.angular_step()
 
-        # The view's free-space map (a numba scatter over its pixels) is made on the second
-        # thread while this one fuses the planes (Python, one core).
+        # The view's free-space map (a numba scatter over its pixels) and, for a view new for
+        # certain, its content hash are made on the second thread while this one fuses the
+        # planes (Python, one core).
+        pending_key = _aside().submit(self.view_hash, view) if key is None else None
         pending_free = _aside().submit(FreeSpaceMap.from_view, view) if view.ranges.size >= _ASIDE_MIN else None
         new_by_plane = observations(sections, self.planes, view, step, sigma_r)
 
@@ -163,7 +182,8 @@ class CrossSectionModel:
         self._carve()
         added = sum(a for a, _ in results)
         new_len = sum(g for _, g in results)
-        self._seen.append(key)
+        self._seen.append(key if pending_key is None else pending_key.result())
+        self._quick.append(quick)
         self.views.append(view.name)
         self._mesh = None
         t2 = time.perf_counter()
