@@ -27,6 +27,9 @@ import crossview as cv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANES = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
+#: Rounds of the per-view update; each view's best is reported (as bench_sections does: the
+#: host's load moves single timings by up to 2x, the best of several is the code's cost).
+ROUNDS = 7
 
 
 def surface_distance(mesh: trimesh.Trimesh, reference: trimesh.Trimesh, z_range, n=50000, seed=0):
@@ -57,7 +60,7 @@ def update_times(scene):
     views = [scene.scan_sensor(cv.Sensor(s.name, cv.SphericalDevice(1024, 1024, s.device.alpha, s.device.beta),
                                          s.pose)) for s in s0]
     cv.extract_sections(views[0], PLANES)  # warm-up
-    for rep in range(3):
+    for rep in range(ROUNDS):
         model = cv.CrossSectionModel(PLANES)
         times = []
         for v in views:
@@ -76,7 +79,8 @@ def main():
     scene = cv.load_scene(ROOT / "examples" / "seed.toml")
 
     best, model = update_times(scene)
-    print("per-view update, 1024 x 1024 spherical views of the seed example, 120 planes (target < 50 ms):")
+    print(f"per-view update, 1024 x 1024 spherical views of the seed example, 120 planes, best of {ROUNDS} rounds"
+          " (target < 50 ms):")
     for (total, ext, fuse), s in zip(best, scene.sensors):
         print(f"  {s.name}: {total * 1e3:7.1f} ms  (extraction {ext * 1e3:6.1f} ms, fusion {fuse * 1e3:6.1f} ms)")
 
