@@ -265,13 +265,17 @@ def _dp(pts, tol, closed, end_keep):
         dx, dy = qx - px, qy - py
         L = np.sqrt(dx * dx + dy * dy)
         worst, at = -1.0, -1
-        for i in range(a + 1, b):
-            if L == 0.0:
+        if L == 0.0:
+            for i in range(a + 1, b):
                 d = np.sqrt((pts[i, 0] - px) ** 2 + (pts[i, 1] - py) ** 2)
-            else:
-                d = abs(dx * (pts[i, 1] - py) - dy * (pts[i, 0] - px)) / L
-            if d > worst:
-                worst, at = d, i
+                if d > worst:
+                    worst, at = d, i
+        else:
+            for i in range(a + 1, b):  # the largest cross product is the farthest point: divide once
+                d = abs(dx * (pts[i, 1] - py) - dy * (pts[i, 0] - px))
+                if d > worst:
+                    worst, at = d, i
+            worst /= L
         if worst > tol:
             keep[at] = True
             stack[top, 0], stack[top, 1] = a, at
