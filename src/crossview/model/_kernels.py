@@ -379,10 +379,9 @@ def observation_weights(q, sensor2d, ranges, offsets, has_ends, step, sigma_r, l
     ``q`` (N, 2) plane coordinates of all the curves, one after the other (curve c is
     ``offsets[c]:offsets[c + 1]``), ``sensor2d`` (C, 2) the sensor's position in curve c's
     plane coordinates (a point's in-plane beam is q minus it), ``has_ends`` (C,) whether
-    curve c is open. A range
-    error moves a point across the contour by sigma_r / cos(angle between beam and contour
-    normal); the last three points at each end of an open curve are down-weighted (grazing
-    samples and mixed pixels live there). ``leaps`` (C,) counts each curve's segments longer
+    curve c is open. A range error moves a point across the contour by sigma_r / cos(angle
+    between beam and contour normal); the last three points at each end of an open curve are
+    down-weighted (grazing samples and mixed pixels live there). ``leaps`` (C,) counts each curve's segments longer
     than ``leap`` footprints.
     """
     N = q.shape[0]
