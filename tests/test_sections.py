@@ -438,17 +438,14 @@ def test_sections_cli(seed_scene, tmp_path, capsys):
 
 
 def test_family_maps_many_points_like_each_plane():
-    """PlaneFamily.to_3d / in_plane / to_2d_all agree with each plane's own to_3d / to_2d (shared and own axes)."""
+    """PlaneFamily.to_3d / to_2d_all agree with each plane's own to_3d / to_2d (shared and own axes)."""
     rng = np.random.default_rng(5)
     for family in (cv.ParallelPlanes.from_range([1, 2, 3], -5.0, 5.0, 1.0),
                    cv.RadialPlanes.evenly([0, 0, 0], [0, 0, 1], 7)):
         k = rng.integers(0, len(family), 500)
         q = rng.uniform(-20, 20, (500, 2))
-        v = rng.normal(size=(500, 3))
         expect3 = np.array([family[i].to_3d(p[None])[0] for i, p in zip(k, q)])
-        expect2 = np.array([family[i].to_2d(family[i].origin + d[None])[0] for i, d in zip(k, v)])
         assert np.allclose(family.to_3d(k, q), expect3, atol=1e-12)
-        assert np.allclose(family.in_plane(k, v), expect2, atol=1e-12)
         point = rng.normal(size=3) * 10
         each = np.array([plane.to_2d(point[None])[0] for plane in family])
         assert np.allclose(family.to_2d_all(point), each, atol=1e-12)

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import functools
 import hashlib
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .._workers import worker
 from ..errors import InputError
 from ..rangeimage import RangeImage
 from ..sections import Curve, Sections, extract_sections
@@ -27,16 +26,6 @@ __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
 #: certain) their content hash, made beside the fusion (a thread's cost is ~0.1 ms). (The
 #: hash beside the extraction was tried: no gain once the extraction runs on both cores.)
 _ASIDE_MIN = 1 << 18
-
-
-@functools.lru_cache(maxsize=1)
-def _aside():
-    from concurrent.futures import ThreadPoolExecutor
-
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-aside")
-
-
-os.register_at_fork(after_in_child=_aside.cache_clear)
 
 
 @dataclass(frozen=True)
@@ -157,8 +146,8 @@ class CrossSectionModel:
         # The view's free-space map (a numba scatter over its pixels) and, for a view new for
         # certain, its content hash are made on the second thread while this one fuses the
         # planes (Python, one core).
-        pending_key = _aside().submit(self.view_hash, view) if key is None else None
-        pending_free = _aside().submit(FreeSpaceMap.from_view, view) if view.ranges.size >= _ASIDE_MIN else None
+        pending_key = worker("aside").submit(self.view_hash, view) if key is None else None
+        pending_free = worker("aside").submit(FreeSpaceMap.from_view, view) if view.ranges.size >= _ASIDE_MIN else None
         new_by_plane = observations(sections, self.planes, view, step, sigma_r)
 
         def fuse_plane(k):

@@ -10,11 +10,11 @@ docs/sections.md for the algebra.
 from __future__ import annotations
 
 import math
-import os
 from functools import lru_cache
 
 import numpy as np
 
+from .._workers import worker
 from ..errors import InputError
 from ..geometry import Plane
 from ..rangeimage import RangeImage
@@ -228,7 +228,7 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
         half = (H + 1) // 2
         upper_tiles = np.zeros((2, -(-W // half)), np.bool_)
         upper_tiles[0] = True
-        upper = _threads().submit(cells, upper_tiles, half, (0, half))
+        upper = worker("trace").submit(cells, upper_tiles, half, (0, half))
         lower = cells(~upper_tiles, half, (half, H - 1))
         active = _join_active(upper.result(), lower)
     else:
@@ -247,7 +247,7 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
         return trace(0, len(levels))
     # Curves never leave their level: two threads trace the lower and the upper levels (the
     # kernel releases the GIL). Each plane's curves come out in the same order as from one pass.
-    lower = _threads().submit(trace, 0, split)
+    lower = worker("trace").submit(trace, 0, split)
     upper = trace(split, len(levels))
     return _join_traces(lower.result(), upper)
 
@@ -268,17 +268,6 @@ def _level_split(k0s, counts, n_levels):
     cum = np.cumsum(np.cumsum(per_level)[:n_levels])
     split = int(np.searchsorted(cum, total // 2)) + 1
     return split if 0 < split < n_levels else None
-
-
-@lru_cache(maxsize=1)
-def _threads():
-    from concurrent.futures import ThreadPoolExecutor
-
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="crossview-trace")
-
-
-# A forked child has the pool object but not its thread: it makes its own.
-os.register_at_fork(after_in_child=_threads.cache_clear)
 
 
 def _join_active(a, b):

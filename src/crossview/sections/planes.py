@@ -70,14 +70,6 @@ class PlaneFamily:
             return q @ uv[0] + origins[plane]
         return np.einsum("ni,nij->nj", q, uv[plane]) + origins[plane]
 
-    def in_plane(self, plane, vectors) -> np.ndarray:
-        """(N, 2) components along each point's plane's (u, v) of the (N, 3) ``vectors``."""
-        uv, _, shared = self._frames
-        d = np.asarray(vectors, float)
-        if shared:
-            return d @ uv[0].T
-        return np.einsum("nj,nij->ni", d, uv[plane])
-
     def to_2d_all(self, point) -> np.ndarray:
         """(K, 2) float64: the (3,) ``point``'s coordinates in every plane's (u, v), plane k's
         as ``self[k].to_2d(point)``. An in-plane vector from the point to a point with plane
