@@ -279,6 +279,58 @@ def test_overshooting_ends_are_cut_and_joined():
     assert not still_open.closed
 
 
+def _circle_piece(pts, closed=False):
+    from crossview.model.pieces import Piece
+
+    pts = np.asarray(pts, float)
+    return Piece(pts, np.ones(len(pts)), np.full(len(pts), 0.6), np.full(len(pts), 0.01), closed,
+                 "" if closed else "missing", "" if closed else "missing")
+
+
+def test_spurs_are_cut_and_the_loop_closed():
+    """An end that leaves the contour and ends in nothing (a near-tangent plane's crossings
+    wandering off) is a spur: where the other end meets the contour at its root, the spur is
+    cut and the loop closes. A strand of the same shape running into the material, or
+    alongside the contour, is no spur and the piece stays open."""
+    from crossview.model.tidy import close_small_gaps
+
+    t = np.arange(126) * (2 * np.pi / 126)  # vertices 0.5 mm apart on a 10 mm circle (CCW)
+    ring = np.column_stack([np.cos(t), np.sin(t)])
+    body = 10.0 * np.vstack([ring[3:], ring[:3]])  # from the spur's root round to just before it
+
+    def spur(radii):  # a radial strand at the root's angle, tip first
+        return np.asarray(radii)[:, None] * ring[3]
+
+    out = spur(np.arange(16.0, 10.2, -0.5))  # 12 points, 6 mm out of the material
+    (cut,) = close_small_gaps([_circle_piece(np.vstack([out, body]))])
+    assert cut.closed and len(cut) == len(body)
+    assert np.abs(np.hypot(*cut.pts.T) - 10.0).max() < 1e-9  # only the spur went
+    inward = spur(np.arange(4.0, 9.8, 0.5))  # the same strand in the material: an inner wall
+    (kept,) = close_small_gaps([_circle_piece(np.vstack([inward, body]))])
+    assert not kept.closed and len(kept) == len(inward) + len(body)
+    # a strand 3 mm outside, running alongside the contour, is a second copy of that stretch
+    along = 13.0 * ring[[9, 8, 7, 6, 5, 4]]
+    (kept,) = close_small_gaps([_circle_piece(np.vstack([along, body]))])
+    assert not kept.closed
+
+
+def test_spur_fragments_beside_a_loop_go_after_carving():
+    """A short fragment with one end on a closed loop, the rest sticking out of its material
+    and its other end touching nothing, is a spur: absorbed once the free space has judged
+    (outside="splice"), kept before; a fragment whose free end meets another piece's is kept."""
+    from crossview.model.tidy import absorb_alongside_loops
+
+    t = np.arange(126) * (2 * np.pi / 126)
+    ring = np.column_stack([np.cos(t), np.sin(t)])
+    loop = _circle_piece(10.0 * ring, closed=True)
+    frag = _circle_piece(np.arange(10.2, 16.0, 0.5)[:, None] * ring[30])  # root on the loop, tip 6 mm out
+    assert absorb_alongside_loops([loop, frag], outside="splice") == [loop]
+    assert absorb_alongside_loops([loop, frag], outside="keep") == [loop, frag]
+    tip = frag.pts[-1]
+    other = _circle_piece(tip + np.column_stack([np.arange(1, 9) * 0.5, np.zeros(8)]))  # continues it
+    assert absorb_alongside_loops([loop, frag, other], outside="splice") == [loop, frag, other]
+
+
 def test_work_beside_the_fusion_changes_nothing(seed_views, monkeypatch):
     """The free-space map made on the second thread, beside the fusion, gives the very model
     made on one thread."""

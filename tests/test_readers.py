@@ -89,7 +89,7 @@ def test_bunny_model_against_the_reference_slices():
     assert np.percentile(d, 90) <= 0.3
     assert covered / total >= 0.98
     assert model.closed_planes >= 130  # most of the body closes (parts of the ears and head are unseen)
-    assert ref_closed >= 30 and both_closed >= ref_closed - 2
+    assert ref_closed >= 30 and both_closed == ref_closed  # every plane the reference closes
 
 
 def _cyberware_scan(apex_yz, rows=300, cols=200):

@@ -76,8 +76,13 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                     continue
                 tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
                 gap = math.hypot(e[4] - e[0], e[5] - e[1])
-                if gap <= (3 * tol if trim else tol) and p.length > 4 * tol:  # (trimmed: ends within 3 tol)
-                    cut = _overshoots(p, p, tol) if trim else (len(p) - 1, 0)
+                if p.length > 4 * tol:
+                    if not trim:
+                        cut = (len(p) - 1, 0) if gap <= tol else None
+                    else:  # overshoots: ends within 3 tol; a spur's tip within its length of the other end
+                        cut = _overshoots(p, p, tol) if gap <= 3 * tol else None
+                        if cut is None and gap <= (SPUR + 1) * tol:
+                            cut = _spur_cut(p, tol)
                     if cut is not None:
                         q = p.sub(cut[1], cut[0] + 1)
                         out[a] = Piece(q.pts, q.w, q.fp, q.sig, True, "", "")
@@ -113,17 +118,17 @@ def _end_values(p: Piece) -> tuple:
             float(a[-1, 0]), float(a[-1, 1]), float(f[-1]), float(g[-1]))
 
 
-def _overshoots(p: Piece, q: Piece, tol: float):
-    """(i, j): the closest pair of a vertex of ``p``'s last stretch and one of ``q``'s first
-    (each ``tol`` long along the piece), when within ``tol`` of each other, leaving each piece
-    at least three points; else None."""
+def _overshoots(p: Piece, q: Piece, tol: float, reach: float | None = None):
+    """(i, j): the closest pair of a vertex of ``p``'s last stretch (``tol`` long along the
+    piece) and one of ``q``'s first (``reach``, default ``tol``, long), when within ``tol`` of
+    each other, leaving each piece at least three points; else None."""
     m = _ZONE_MAX
     P = _f64(p.pts[-m:])  # the end zones are a few points long: never walk whole pieces
     Q = _f64(q.pts[:m])
     back = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P[::-1], axis=0).T))])
     fwd = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(Q, axis=0).T))])
     na = int(np.searchsorted(back, tol, side="right"))
-    nb = int(np.searchsorted(fwd, tol, side="right"))
+    nb = int(np.searchsorted(fwd, tol if reach is None else reach, side="right"))
     if p is q:
         na = min(na, len(p) // 3)
         nb = min(nb, len(p) // 3)
@@ -142,6 +147,78 @@ def _overshoots(p: Piece, q: Piece, tol: float):
 
 #: At most this many points of each end are searched for an overshoot.
 _ZONE_MAX = 64
+#: A spur (an end's stretch that leaves the loop and ends in nothing) is at most this many
+#: join tolerances long, measured along the piece.
+SPUR = 8.0
+#: ... and at most this share of the piece's length (a small loop is not a spur's stem).
+SPUR_SHARE = 0.1
+
+
+def _spur_cut(p: Piece, tol: float):
+    """(i, j) closing ``p`` on itself where one end's last stretch (``tol`` long) meets the
+    piece within ``tol`` up to SPUR tolerances from the other end, and what is cut off there
+    sticks out of the loop's material (a spur: a near-tangent plane's crossings wandering off
+    where the scans disagree about the surface's height by a fraction of a millimetre);
+    else None. Of two such cuts the shorter is taken."""
+    best = None
+    n = len(p)
+    if n < 9:
+        return None
+    length = p.length
+    for head_side in (True, False):
+        # the spur at the head: the tail's last stretch meets the first SPUR tolerances
+        ends = p if head_side else _reversed(p)
+        cut = _overshoots(ends, ends, tol, reach=min(SPUR * tol, SPUR_SHARE * length))
+        if cut is None:
+            continue
+        i, j = cut if head_side else (n - 1 - cut[1], n - 1 - cut[0])
+        spur = _f64(p.pts[:j] if head_side else p.pts[i + 1:])
+        if len(spur) < 2:
+            continue
+        loop = _f64(p.pts[j:i + 1])
+        ccw = _signed_area(loop) > 0
+        outside = _inside_polygon(spur, loop) != ccw
+        if np.mean(outside) <= 0.5:
+            continue
+        # a strand running alongside the loop everywhere is a second copy of its stretch (the
+        # splice's business, after carving), not a spur
+        joint = 3.0 * float(np.median(p.sig)) + float(np.median(p.fp))
+        if not any_far(spur, loop, np.array([0, len(loop)], np.int64), np.array([True]), 2 * ALONGSIDE * joint,
+                       -2.0, 0):
+            continue
+        if best is None or len(spur) < best[0]:
+            best = (len(spur), (i, j))
+    return None if best is None else best[1]
+
+
+def _is_spur(p: Piece, pieces: list, loops: list, joint: float) -> bool:
+    """Whether open fragment ``p`` is a spur of one of ``loops``: at most SPUR join tolerances
+    (and a tenth of the loop) long, one end on the loop, the other ending in nothing (no other
+    open piece's end within the join tolerance), most of it out of the loop's material."""
+    e = _end_values(p)
+    tol = 2.0 * (e[2] + e[6]) + 3.0 * math.hypot(e[3], e[7])
+    k = _outside_of(p, loops, joint)
+    if k is None or p.length > min(SPUR * tol, SPUR_SHARE * loops[k].length):
+        return False
+    L = _f64(loops[k].pts)
+    on_loop = _distances_to_loop(np.array([e[:2], e[4:6]]), L) <= tol
+    if on_loop[0] == on_loop[1]:
+        return False
+    x, y = (e[4], e[5]) if on_loop[0] else (e[0], e[1])
+    for q in pieces:
+        if q is p or q.closed or len(q) < 2:
+            continue
+        if min(math.hypot(*(_f64(q.pts[0]) - (x, y))), math.hypot(*(_f64(q.pts[-1]) - (x, y)))) <= tol:
+            return False
+    return True
+
+
+def _reversed(p: Piece) -> Piece:
+    return Piece(p.pts[::-1], p.w[::-1], p.fp[::-1], p.sig[::-1], False, p.tail, p.head)
+
+
+def _signed_area(L: np.ndarray) -> float:
+    return 0.5 * float(np.sum(L[:, 0] * np.roll(L[:, 1], -1) - np.roll(L[:, 0], -1) * L[:, 1]))
 
 
 #: How many joint tolerances from a closed loop a parallel open fragment may run and still be
@@ -197,6 +274,8 @@ def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE, outside: str 
                 if done is not None:
                     spliced[k] = done
                 continue
+            if outside == "splice" and _is_spur(p, pieces, loops, joint):
+                continue
         out.append(p)
     if spliced:
         by_id = {id(q): spliced[k] for k, q in enumerate(loops) if k in spliced}
@@ -218,7 +297,7 @@ def _outside_of(p: Piece, loops: list, joint: float):
     k = int(np.argmin([np.min(np.hypot(*(_f64(L.pts) - mid).T)) for L in loops]))
     L = _f64(loops[k].pts)
     inside = _inside_polygon(q, L)
-    ccw = 0.5 * float(np.sum(L[:, 0] * np.roll(L[:, 1], -1) - np.roll(L[:, 0], -1) * L[:, 1])) > 0
+    ccw = _signed_area(L) > 0
     out_of_material = inside != ccw  # a CCW outline holds its inside, a CW hole its outside
     d = _distances_to_loop(q, L)
     if np.mean(out_of_material & (d > joint)) > 0.5:
