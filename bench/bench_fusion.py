@@ -28,7 +28,8 @@ import crossview as cv  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 PLANES = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
 #: Rounds of the per-view update; each view's best is reported (as bench_sections does: the
-#: host's load moves single timings by up to 2x, the best of several is the code's cost).
+#: host's load moves single timings by up to 2x, the best of several is the code's cost), and
+#: the median of the rounds beside it.
 ROUNDS = 7
 
 
@@ -69,7 +70,8 @@ def update_times(scene):
             times.append((time.perf_counter() - t, s.seconds_extract, s.seconds_fuse))
         out.append(times)
     best = [min(o[k] for o in out) for k in range(len(views))]
-    return best, model
+    median = [float(np.median([o[k][0] for o in out])) for k in range(len(views))]
+    return best, median, model
 
 
 def main():
@@ -78,11 +80,12 @@ def main():
     args = ap.parse_args()
     scene = cv.load_scene(ROOT / "examples" / "seed.toml")
 
-    best, model = update_times(scene)
+    best, median, model = update_times(scene)
     print(f"per-view update, 1024 x 1024 spherical views of the seed example, 120 planes, best of {ROUNDS} rounds"
           " (target < 50 ms):")
-    for (total, ext, fuse), s in zip(best, scene.sensors):
-        print(f"  {s.name}: {total * 1e3:7.1f} ms  (extraction {ext * 1e3:6.1f} ms, fusion {fuse * 1e3:6.1f} ms)")
+    for (total, ext, fuse), mid, s in zip(best, median, scene.sensors):
+        print(f"  {s.name}: {total * 1e3:7.1f} ms  (extraction {ext * 1e3:6.1f} ms, fusion {fuse * 1e3:6.1f} ms;"
+              f" median of the rounds {mid * 1e3:6.1f} ms)")
 
     # Pinhole depth cameras at the seed's three sensor positions.
     sensors = [cv.Sensor(s.name, cv.PinholeDevice.from_fov(480, 640, 32.0), s.pose) for s in scene.sensors]
