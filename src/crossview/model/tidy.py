@@ -182,8 +182,8 @@ def _spur_cut(p: Piece, tol: float):
             continue
         # a strand running alongside the loop everywhere is a second copy of its stretch (the
         # splice's business, after carving), not a spur
-        joint = 3.0 * float(np.median(p.sig)) + float(np.median(p.fp))
-        if not any_far(spur, loop, np.array([0, len(loop)], np.int64), np.array([True]), 2 * ALONGSIDE * joint,
+        joint = 2.0 * (3.0 * float(np.median(p.sig)) + float(np.median(p.fp)))  # (the piece against itself)
+        if not any_far(spur, loop, np.array([0, len(loop)], np.int64), np.array([True]), ALONGSIDE * joint,
                        -2.0, 0):
             continue
         if best is None or len(spur) < best[0]:
