@@ -18,7 +18,7 @@ from .._workers import worker
 from ..errors import InputError
 from ..geometry import Plane
 from ..rangeimage import RangeImage
-from . import _kernels as K
+from . import _pixels, _tracing
 from .curves import Curve, Sections
 from .planes import ParallelPlanes, PlaneFamily
 
@@ -214,13 +214,13 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     def cells(mask, size, rows):
         """band on the tiles of ``mask``, then the active cells among cell rows ``rows``."""
         if step is not None:
-            K.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, mask,
+            _pixels.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, mask,
                                  size, band)
         else:
-            K.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
-        K.candidate_cells(band, mask, size, flags)
+            _pixels.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
+        _pixels.candidate_cells(band, mask, size, flags)
         a, b = rows[0] * (W - 1), rows[1] * (W - 1)
-        return K.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags[a:b]) + a)
+        return _pixels.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags[a:b]) + a)
 
     if tile_mask.size == 1 and H * W >= _HALVES_MIN and H >= 64:
         # A large image in one pass: its upper and lower halves on two threads (each writes its
@@ -239,7 +239,7 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     visited = np.zeros(2 * int(starts[-1]), np.bool_)
 
     def trace(k_lo, k_hi):
-        return K.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
+        return _tracing.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
                               *active, starts, visited, k_lo, k_hi)
 
     split = _level_split(active[2], counts, len(levels))
@@ -318,7 +318,7 @@ def _general(ctx, family: PlaneFamily, R, t):
     TH, TW = halfsin.shape
     centres = np.zeros((TH, TW, 3))
     radii = np.empty((TH, TW))
-    K.tile_spheres(r, axes, halfsin, _TILE, centres, radii)
+    _pixels.tile_spheres(r, axes, halfsin, _TILE, centres, radii)
     band = np.full(r.shape, -1, np.int32)
     zero = np.zeros(1)
     top = float(np.nanmax(r)) if np.isfinite(r).any() else 1.0
@@ -331,7 +331,7 @@ def _general(ctx, family: PlaneFamily, R, t):
             continue
         mask = np.ascontiguousarray(near)
         out = _trace(ctx, n_dev, d, zero, mask, _TILE, band)
-        K.clear_tiles(mask, _TILE, band)
+        _pixels.clear_tiles(mask, _TILE, band)
         if len(out[4]):
             parts.append((k, out))
     if not parts:
@@ -360,7 +360,7 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
     if isinstance(family, ParallelPlanes):
         # One frame for all: the planes' origins differ only along the normal, u and v are shared.
         origins = np.array([p.origin for p in family.planes])
-        P, Q = K.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
+        P, Q = _tracing.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
                                         np.asarray(t, np.float64), np.ascontiguousarray(family[0]._uv),
                                         origins, np.asarray(plane_of, np.int64), np.asarray(offsets, np.int64))
     else:
@@ -376,7 +376,7 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
         a.setflags(write=False)  # the curves share these arrays as read-only views
     bounds = family.bounds
     per_plane = [[] for _ in range(len(family))]
-    names = K.REASONS
+    names = _pixels.REASONS
     for c in range(len(plane_of)):
         a, b = int(offsets[c]), int(offsets[c + 1])
         if b - a < 2:

@@ -1,0 +1,257 @@
+"""Numba kernels of the device-frame extraction, pass 1: over the pixels (bands, cells, tiles).
+
+Pass 2, the tracing, is in ``_tracing.py``.
+
+Conventions of every kernel here (no checks: the public function checks):
+
+- A pixel's sample height above a plane family's reference is
+  ``f = r * (n . u) + c0`` (r its range, u its unit beam, n the family's
+  normal in the device frame); ``levels`` (K,) float64, sorted ascending,
+  are the planes' heights on that scale.
+- A sample is *above* level k when ``f > levels[k] + eps_rel * r`` (the tie
+  rule: a sample on the plane, to within a few float32 ulps of its range,
+  counts as below it). ``band = #levels it is above``, or -1 for no return;
+  the levels crossing a cell are then ``min(band) .. max(band) - 1`` of its
+  corners.
+- A cell (i, j) has corners a = (i, j), b = (i, j+1), c = (i+1, j+1),
+  d = (i+1, j); it is usable when its four samples are valid and none of its
+  four edges is a jump edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# End reasons, as stored in the kernels' output.
+CLOSED, BORDER, MISSING, JUMP, BOUND = 0, 1, 2, 3, 4
+REASONS = ("closed", "border", "missing", "jump", "bound")
+
+
+@njit(cache=True, nogil=True)
+def band_field(r, dx, dy, dz, n, c0, levels_ext, lut, lut_lo, lut_w, eps_rel, tile_mask, tile, band):
+    """band[i, j] = number of levels the sample lies above (-1 = no return), on the marked tiles.
+
+    dx, dy, dz (H, W) float32: the beams' components (kept apart so the loop
+    vectorises); levels_ext (K + 1,) the sorted levels and +inf; lut[b] the
+    first level at or above ``lut_lo + b * lut_w``, with ``lut_w`` no larger
+    than the smallest gap between levels, so one comparison finishes the search.
+    """
+    H, W = r.shape
+    TH, TW = tile_mask.shape
+    top = lut.shape[0] - 1
+    n0, n1, n2 = n[0], n[1], n[2]
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    ri = np.float64(r[i, j])
+                    x = ri * (n0 * dx[i, j] + n1 * dy[i, j] + n2 * dz[i, j]) + c0 - eps_rel * ri
+                    q = (x - lut_lo) / lut_w
+                    b = 0 if not (q > 0.0) else (top if q >= top else int(q))
+                    k = lut[b]
+                    k += 1 if levels_ext[k] < x else 0
+                    band[i, j] = k if ri > 0.0 else -1
+
+
+@njit(cache=True, nogil=True)
+def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, tile_mask, tile, band):
+    """band_field for evenly spaced levels ``first + k / inv_step``: pure arithmetic, vectorises.
+
+    The number of levels below x is ``clip(ceil((x - first) * inv_step), 0, count)``.
+    """
+    H, W = r.shape
+    TH, TW = tile_mask.shape
+    n0, n1, n2 = n[0], n[1], n[2]
+    top = np.float64(count)
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    ri = np.float64(r[i, j])
+                    x = ri * (n0 * dx[i, j] + n1 * dy[i, j] + n2 * dz[i, j]) + c0 - eps_rel * ri
+                    q = min(max(np.ceil((x - first) * inv_step), 0.0), top)
+                    band[i, j] = np.int32(q) if ri > 0.0 else -1
+
+
+@njit(cache=True, nogil=True)
+def candidate_cells(band, tile_mask, tile, out):
+    """out[cell] = 1 where at least three corners are valid and their bands differ (vectorisable)."""
+    H, W = band.shape
+    TH, TW = tile_mask.shape
+    big = np.int32(2 ** 30)
+    for ti in range(TH):
+        for tj in range(TW):
+            if not tile_mask[ti, tj]:
+                continue
+            for i in range(ti * tile, min((ti + 1) * tile, H - 1)):
+                for j in range(tj * tile, min((tj + 1) * tile, W - 1)):
+                    ba = band[i, j]
+                    bb = band[i, j + 1]
+                    bc = band[i + 1, j + 1]
+                    bd = band[i + 1, j]
+                    hi = max(max(ba, bb), max(bc, bd))
+                    lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big),
+                             min(bc if bc >= 0 else big, bd if bd >= 0 else big))
+                    n_bad = (ba < 0) + (bb < 0) + (bc < 0) + (bd < 0)
+                    out[i * (W - 1) + j] = (lo < hi) & (n_bad <= 1)
+
+
+@njit(cache=True)
+def clear_tiles(tile_mask, tile, band):
+    H, W = band.shape
+    TH, TW = tile_mask.shape
+    for ti in range(TH):
+        for tj in range(TW):
+            if tile_mask[ti, tj]:
+                for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                    for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                        band[i, j] = -1
+
+
+@njit(cache=True, inline="always")
+def _is_jump(r, i0, j0, i1, j1, angle, tan_max, slack):
+    ra = r[i0, j0]
+    rb = r[i1, j1]
+    return abs(ra - rb) > min(ra, rb) * angle * tan_max + slack
+
+
+@njit(cache=True, inline="always")
+def _cell_state(r, ang_h, ang_v, tan_max, slack, blocked, i, j):
+    """0 usable, MISSING if a corner has no return, JUMP if an edge is a jump edge.
+
+    ``blocked`` (H, W) bool marks pixels on jump edges found by other means
+    (a Laplacian map); a (1, 1) array means none.
+    """
+    if not (r[i, j] > 0 and r[i, j + 1] > 0 and r[i + 1, j + 1] > 0 and r[i + 1, j] > 0):
+        return MISSING
+    if blocked.shape[0] > 1 and (blocked[i, j] or blocked[i, j + 1] or blocked[i + 1, j + 1]
+                                 or blocked[i + 1, j]):
+        return JUMP
+    if (_is_jump(r, i, j, i, j + 1, ang_h[i, j], tan_max, slack)
+            or _is_jump(r, i + 1, j, i + 1, j + 1, ang_h[i + 1, j], tan_max, slack)
+            or _is_jump(r, i, j, i + 1, j, ang_v[i, j], tan_max, slack)
+            or _is_jump(r, i, j + 1, i + 1, j + 1, ang_v[i, j + 1], tan_max, slack)):
+        return JUMP
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, candidates):
+    """Pass 1: of the candidate cells (sorted flat ids), the usable ones, with their level ranges.
+
+    A cell is usable with four valid corners and no jump on its four edges, or
+    with three (a triangle: the missing corner's two edges are dropped and the
+    diagonal between its neighbours closes it) and no jump on the triangle's
+    sides.
+
+    Returns (rows, cols, k0, count, kinds (M,) int64 and row_start (H,) int64):
+    kinds is -1 for a full cell, else the missing corner (0..3 = a..d);
+    active cells are sorted row-major, row i's are ``row_start[i]:row_start[i + 1]``.
+    """
+    # Hot loop: written out by hand, since numba calls with many array arguments cost ~100 ns each.
+    H, W = band.shape
+    m_all = candidates.shape[0]
+    rows = np.empty(m_all, np.int64)
+    cols = np.empty(m_all, np.int64)
+    k0s = np.empty(m_all, np.int64)
+    counts = np.empty(m_all, np.int64)
+    kinds = np.empty(m_all, np.int64)
+    row_start = np.zeros(H, np.int64)
+    use_blocked = blocked.shape[0] > 1
+    m = 0
+    w1 = W - 1
+    i = 0
+    row_end = w1
+    for q in range(m_all):
+        cid = candidates[q]
+        while cid >= row_end:  # candidates are sorted: step rows instead of dividing
+            i += 1
+            row_end += w1
+        j = cid - (row_end - w1)
+        ra = r[i, j]
+        rb = r[i, j + 1]
+        rc = r[i + 1, j + 1]
+        rd = r[i + 1, j]
+        va = ra > 0
+        vb = rb > 0
+        vc = rc > 0
+        vd = rd > 0
+        if use_blocked and (blocked[i, j] or blocked[i, j + 1] or blocked[i + 1, j + 1] or blocked[i + 1, j]):
+            continue
+        # each side is checked when both its corners are valid
+        if va and vb and abs(ra - rb) > min(ra, rb) * ang_h[i, j] * tan_max + slack:
+            continue
+        if vd and vc and abs(rd - rc) > min(rd, rc) * ang_h[i + 1, j] * tan_max + slack:
+            continue
+        if va and vd and abs(ra - rd) > min(ra, rd) * ang_v[i, j] * tan_max + slack:
+            continue
+        if vb and vc and abs(rb - rc) > min(rb, rc) * ang_v[i, j + 1] * tan_max + slack:
+            continue
+        kind = -1
+        if not va:
+            kind = 0
+        elif not vb:
+            kind = 1
+        elif not vc:
+            kind = 2
+        elif not vd:
+            kind = 3
+        if kind >= 0:  # the diagonal that closes the triangle
+            diag = (ang_h[i, j] + ang_v[i, j]) * tan_max
+            if kind == 0 or kind == 2:
+                if abs(rb - rd) > min(rb, rd) * diag + slack:
+                    continue
+            elif abs(ra - rc) > min(ra, rc) * diag + slack:
+                continue
+        big = np.int64(2 ** 40)
+        ba = band[i, j]
+        bb = band[i, j + 1]
+        bc = band[i + 1, j + 1]
+        bd = band[i + 1, j]
+        lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big), min(bc if bc >= 0 else big, bd if bd >= 0 else big))
+        hi = max(max(ba, bb), max(bc, bd))
+        rows[m] = i
+        cols[m] = j
+        k0s[m] = lo
+        counts[m] = hi - lo
+        kinds[m] = kind
+        row_start[i + 1] += 1
+        m += 1
+    for i in range(1, H):
+        row_start[i] += row_start[i - 1]
+    return rows[:m], cols[:m], k0s[:m], counts[:m], kinds[:m], row_start
+
+
+@njit(cache=True)
+def tile_spheres(r, tile_axes, tile_halfsin, tile, centres, radii):
+    """Per tile (its pixels plus one more row and column): a sphere holding its device points.
+
+    A point rho * u with rho in [rmin, rmax] and u within the tile's cone lies
+    within ``rmax * 2 sin(theta / 2) + (rmax - rmin) / 2`` of ``axis * (rmin + rmax) / 2``.
+    Tiles without returns get radius -1.
+    """
+    H, W = r.shape
+    TH, TW = radii.shape
+    for ti in range(TH):
+        for tj in range(TW):
+            lo = np.inf
+            hi = -np.inf
+            for i in range(ti * tile, min(ti * tile + tile + 1, H)):
+                for j in range(tj * tile, min(tj * tile + tile + 1, W)):
+                    v = r[i, j]
+                    if v < lo:
+                        lo = v
+                    if v > hi:
+                        hi = v
+            if not (hi >= lo):
+                radii[ti, tj] = -1.0
+                continue
+            m = 0.5 * (lo + hi)
+            for a in range(3):
+                centres[ti, tj, a] = tile_axes[ti, tj, a] * m
+            radii[ti, tj] = hi * 2.0 * tile_halfsin[ti, tj] + 0.5 * (hi - lo)
