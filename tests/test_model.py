@@ -147,6 +147,18 @@ def test_noise_averages_down(seed_scene, noisy):
     assert len(np.concatenate(overlap)) > 1000 and rms_overlap < 0.9 * rms_single
 
 
+@pytest.mark.parametrize("seed", [10, 30])
+def test_noisy_views_close_for_other_noise_draws(seed_scene, seed):
+    """Other draws of the same sigma = 0.1 mm noise close every plane too (these two left the
+    lowest plane, a quarter millimetre above the block's bottom edge, open before points
+    past a piece's end counted as new ground)."""
+    views = [seed_scene.scan_sensor(cv.Sensor(s.name, s.device, s.pose, noise=cv.NoiseModel(sigma=0.1, seed=seed + k)))
+             for k, s in enumerate(seed_scene.sensors)]
+    model, _ = build(views)
+    assert model.complete and model.closed_planes == len(PLANES)
+    assert abs(model.volume / slab_volume(seed_scene.solid, PLANES) - 1) < 0.005
+
+
 def test_view_order_and_repeats_do_not_matter(seed_scene, seed_views, seed_model):
     model, _ = seed_model
     shuffled, _ = build([seed_views[2], seed_views[0], seed_views[1]])
@@ -329,6 +341,48 @@ def test_spur_fragments_beside_a_loop_go_after_carving():
     tip = frag.pts[-1]
     other = _circle_piece(tip + np.column_stack([np.arange(1, 9) * 0.5, np.zeros(8)]))  # continues it
     assert absorb_alongside_loops([loop, frag, other], outside="splice") == [loop, frag, other]
+
+
+def _line_piece(x, y=0.0, fp=0.25, sig=0.05):
+    from crossview.model.pieces import Piece
+
+    x = np.asarray(x, float)
+    return Piece(np.column_stack([x, np.full_like(x, y)]), np.ones(len(x)), np.full(len(x), fp),
+                 np.full(len(x), sig), False, "missing", "missing")
+
+
+def test_points_beyond_an_end_extend_it():
+    """A short fragment starting just past an open piece's end (within the overlap
+    tolerance, 0.71 mm here, but more than a footprint beyond) is new ground: kept and then
+    joined, not folded into the end and lost; a fragment on the piece itself is redundant."""
+    from crossview.model.pieces import merge_curve
+    from crossview.model.tidy import close_small_gaps
+
+    base = _line_piece(np.arange(0.0, 10.01, 0.25))  # 0 .. 10 mm, running +x
+    pieces, grown = merge_curve([base.copy()], _line_piece([10.3, 10.45, 10.6]))
+    assert grown == pytest.approx(0.3) and len(pieces) == 2
+    (joined,) = close_small_gaps(pieces)
+    assert joined.pts[-1, 0] == pytest.approx(10.6) and joined.pts[0, 0] == 0.0
+    # the same fragment on the piece's own stretch adds nothing
+    pieces, grown = merge_curve([base.copy()], _line_piece([7.3, 7.45, 7.6]))
+    assert grown == 0.0 and len(pieces) == 1 and len(pieces[0]) == len(base)
+    # and before its head (running the same way) too: new ground
+    pieces, grown = merge_curve([base.copy()], _line_piece([-0.6, -0.45, -0.3]))
+    assert grown == pytest.approx(0.3) and len(pieces) == 2
+
+
+def test_joins_do_not_fold_the_contour_back():
+    """A tail is not joined to a head that lies behind it (a redundant fragment the tail
+    already passed): the join would fold the contour onto itself. One ahead is joined."""
+    from crossview.model.tidy import close_small_gaps
+
+    p = _line_piece(np.arange(10.0, 4.99, -0.25), fp=0.6, sig=0.01)  # runs -x, tail at x = 5
+    behind = _line_piece([6.5, 6.3], fp=0.6, sig=0.01)  # 1.5 mm back: within the 2.4 mm tolerance
+    out = close_small_gaps([p.copy(), behind])
+    assert len(out) == 2 and len(out[0]) == len(p)
+    ahead = _line_piece([3.5, 3.3], fp=0.6, sig=0.01)
+    (joined,) = close_small_gaps([p.copy(), ahead])
+    assert joined.pts[-1, 0] == pytest.approx(3.3)
 
 
 def test_work_beside_the_fusion_changes_nothing(seed_views, monkeypatch):

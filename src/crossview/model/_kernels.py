@@ -181,6 +181,17 @@ def merge_core(npts, nw, nfp, nsig, P, Pw, Pfp, Psig, starts, closed, same_way, 
         tol = 3.0 * np.sqrt(nsig[i] ** 2 + Psig[e] ** 2) + nfp[i] + Pfp[e]
         if d > tol:
             continue
+        if (t >= 1.0 and nxt[j] == j) or (t <= 0.0 and prev[g] == g):
+            # nearest to an open piece's end vertex: a point more than a footprint beyond the
+            # end (along the end segment) extends the piece, it does not overlap it
+            sx = P[j, 0] - P[g, 0]
+            sy = P[j, 1] - P[g, 1]
+            sl = np.sqrt(sx * sx + sy * sy)
+            if sl > 0:
+                along = ((x - P[g, 0]) * sx + (y - P[g, 1]) * sy) / sl
+                beyond = along - sl if t >= 1.0 else -along
+                if beyond > nfp[i]:
+                    continue
         if n >= 5:
             ia = max(i - 1, 0)
             ib = min(i + 1, n - 1)

@@ -78,7 +78,7 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                 gap = math.hypot(e[4] - e[0], e[5] - e[1])
                 if p.length > 4 * tol:
                     if not trim:
-                        cut = (len(p) - 1, 0) if gap <= tol else None
+                        cut = (len(p) - 1, 0) if gap <= tol and not _doubles_back(p, p, e[2] + e[6]) else None
                     else:  # overshoots: ends within 3 tol; a spur's tip within its length of the other end
                         cut = _overshoots(p, p, tol) if gap <= 3 * tol else None
                         if cut is None and gap <= (SPUR + 1) * tol:
@@ -96,7 +96,10 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                     gap = math.hypot(e[4] - f[0], e[5] - f[1])
                     if gap > (3 * tol if trim else tol):
                         continue
-                    cut = _overshoots(p, q, tol) if trim else (len(p) - 1, 0)
+                    if trim:
+                        cut = _overshoots(p, q, tol)
+                    else:
+                        cut = None if _doubles_back(p, q, e[6] + f[2]) else (len(p) - 1, 0)
                     if cut is not None:
                         head, tail = p.head, q.tail
                         out[a] = _concat([p.sub(0, cut[0] + 1), q.sub(cut[1], len(q))])
@@ -109,6 +112,21 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
             if changed:
                 break
     return out
+
+
+def _doubles_back(p: Piece, q: Piece, slack: float) -> bool:
+    """Whether the step from ``p``'s tail to ``q``'s head runs back, by more than ``slack``,
+    against the way both ends travel (their last and first three segments): a join that
+    would fold the contour onto itself (a redundant fragment lying behind the tail)."""
+    a, b = p.pts, q.pts
+    gx, gy = float(b[0, 0]) - float(a[-1, 0]), float(b[0, 1]) - float(a[-1, 1])
+    k = min(3, len(a) - 1)
+    tx, ty = float(a[-1, 0]) - float(a[-1 - k, 0]), float(a[-1, 1]) - float(a[-1 - k, 1])
+    k = min(3, len(b) - 1)
+    hx, hy = float(b[k, 0]) - float(b[0, 0]), float(b[k, 1]) - float(b[0, 1])
+    back_t = (gx * tx + gy * ty) < -slack * math.hypot(tx, ty)
+    back_h = (gx * hx + gy * hy) < -slack * math.hypot(hx, hy)
+    return back_t and back_h
 
 
 def _end_values(p: Piece) -> tuple:
