@@ -131,6 +131,9 @@ def test_noise_averages_down(seed_scene, noisy):
     assert abs(model.volume / exact - 1) < 0.005
     d = contour_errors(model, seed_scene.solid)
     assert np.sqrt(np.mean(d ** 2)) <= 0.1
+    # honest with noise too: every closed plane covers its exact contour within a footprint
+    footprint = 300 * views[0].device.angular_step()
+    assert min(true_coverage(model, seed_scene.solid, k, footprint) for k in range(len(model))) >= 0.995
     # Where two or more views saw the same stretch, the fused contour is better than where one did.
     per_view = [cv.extract_sections(v, PLANES) for v in views]
     overlap, single = [], []
