@@ -10,7 +10,8 @@ Merging a new observation (a curve from one view) into a plane:
 1. Each new point is *overlapping* when it lies within the joint tolerance
    ``3 * sqrt(sigma_new^2 + sigma_old^2) + footprint_new + footprint_old``
    of an existing piece running the same way (tangents agree: thin walls,
-   whose two faces run opposite ways, never merge).
+   whose two faces run opposite ways, never merge), and not more than its
+   footprint past an open piece's end (there it extends the piece).
 2. Overlapping stretches are redundant: their information is folded into the
    existing points (weighted averages towards the new curve), then dropped.
 3. New stretches extend a piece past its head or tail, join two pieces, close
