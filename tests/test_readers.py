@@ -234,6 +234,65 @@ def test_e57_round_trip_gives_the_same_sections(view, tmp_path):
         read_e57(tmp_path / "junk.e57")
 
 
+def test_e57_with_several_scans_keeps_each_pose(view, tmp_path):
+    """Two scans in one file, each with its own pose, read back as two views in order."""
+    from crossview.rangeimage.readers import read_e57, write_e57
+
+    turned = cv.Pose(Rotation.from_euler("z", 30, degrees=True).as_matrix(), [5.0, -2.0, 1.0]).compose(view.pose)
+    second = cv.RangeImage(view.ranges, view.device, turned, units=view.units, name="second")
+    write_e57([view, second], tmp_path / "two.e57")
+    a, b = read_e57(tmp_path / "two.e57")
+    assert b.name == "second" and np.allclose(a.pose.matrix, view.pose.matrix)
+    assert np.allclose(b.pose.matrix, turned.matrix)
+    ok = view.valid
+    assert np.allclose(b.points("model")[ok], second.points("model")[ok], atol=1e-6)
+
+
+def _no_name(header, key):
+    raise KeyError(key)  # an unnamed scan
+
+
+class _FakeE57:
+    """What read_e57 asks of pye57, for a scan with spherical coordinates (pye57 writes
+    Cartesian only)."""
+
+    def __init__(self, data, rotation, translation):
+        self.scan_count, self._data = 1, data
+        self._header = type("Header", (), {"point_fields": list(data), "rotation": rotation,
+                                            "translation": translation, "__getitem__": _no_name})()
+
+    def get_header(self, i):
+        return self._header
+
+    def read_scan_raw(self, i):
+        return self._data
+
+
+def test_e57_spherical_coordinates_and_invalid_points(tmp_path, monkeypatch):
+    """sphericalRange/Azimuth/Elevation on a row/column grid: E57's convention (azimuth from +x
+    towards +y, elevation from the x-y plane), points flagged invalid are no return, the pose
+    maps the scan's frame to the file's."""
+    import pye57
+
+    from crossview.rangeimage.readers import read_e57
+
+    rows, cols = np.meshgrid(np.arange(4), np.arange(5), indexing="ij")
+    az, el = np.radians(10.0 * cols - 20.0), np.radians(5.0 * rows)
+    r = 2.0 + 0.1 * rows + 0.01 * cols
+    invalid = ((rows + cols) % 3 == 0).astype(np.int8)
+    data = {"sphericalRange": r.ravel(), "sphericalAzimuth": az.ravel(), "sphericalElevation": el.ravel(),
+            "sphericalInvalidState": invalid.ravel(), "rowIndex": rows.ravel(), "columnIndex": cols.ravel()}
+    q = Rotation.from_euler("z", 90, degrees=True).as_quat(scalar_first=True)
+    monkeypatch.setattr(pye57, "E57", lambda path: _FakeE57(data, q, np.array([1.0, 2.0, 3.0])))
+    (tmp_path / "s.e57").write_bytes(b"stub")
+    (v,) = read_e57(tmp_path / "s.e57")
+    assert v.shape == (4, 5) and v.name == "s-0" and v.units == "m"
+    assert np.array_equal(v.valid, invalid == 0)
+    local = np.stack([r * np.cos(el) * np.cos(az), r * np.cos(el) * np.sin(az), r * np.sin(el)], axis=-1)
+    expect = local @ Rotation.from_quat(q, scalar_first=True).as_matrix().T + [1.0, 2.0, 3.0]
+    assert np.allclose(v.points("model")[v.valid], expect[v.valid], atol=1e-9)
+
+
 def test_depth_png_and_tiff_with_camera_file(tmp_path, capsys):
     import json
 
