@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["segment_distance"]
+__all__ = ["segment_distance", "signed_area"]
 
 
 def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -13,3 +13,9 @@ def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     L2 = np.einsum("ij,ij->i", ab, ab)
     t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
     return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def signed_area(pts: np.ndarray) -> float:
+    """Shoelace area of the closed polygon through ``pts`` (N, 2): positive counter-clockwise."""
+    x, y = pts[:, 0], pts[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))

@@ -11,6 +11,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .._workers import worker
 from ..errors import InputError
+from ..geometry.polyline import signed_area
 from ..rangeimage import RangeImage
 from ..sections import Curve, Sections, extract_sections
 from ..sections.extract import _as_family
@@ -344,11 +345,7 @@ class CrossSectionModel:
         """Material area on plane k (outer loops minus holes), or None while it is open."""
         if not self.plane_closed(k):
             return None
-        total = 0.0
-        for p in self._pieces[k]:
-            x, y = p.pts[:, 0], p.pts[:, 1]
-            total += 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-        return total
+        return sum(signed_area(p.pts) for p in self._pieces[k])
 
     def _positions(self) -> np.ndarray:
         """Each plane's position along the family's direction (parallel families)."""

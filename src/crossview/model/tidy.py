@@ -17,6 +17,7 @@ import numpy as np
 import shapely
 
 from ..errors import InputError
+from ..geometry.polyline import signed_area
 from ._kernels import any_far
 from .pieces import _SAME_WAY, Piece, _concat, _f64, merge_curve
 
@@ -194,7 +195,7 @@ def _spur_cut(p: Piece, tol: float):
         if len(spur) < 2:
             continue
         loop = _f64(p.pts[j:i + 1])
-        ccw = _signed_area(loop) > 0
+        ccw = signed_area(loop) > 0
         outside = _inside_polygon(spur, loop) != ccw
         if np.mean(outside) <= 0.5:
             continue
@@ -234,9 +235,6 @@ def _is_spur(p: Piece, pieces: list, loops: list, joint: float) -> bool:
 def _reversed(p: Piece) -> Piece:
     return Piece(p.pts[::-1], p.w[::-1], p.fp[::-1], p.sig[::-1], False, p.tail, p.head)
 
-
-def _signed_area(L: np.ndarray) -> float:
-    return 0.5 * float(np.sum(L[:, 0] * np.roll(L[:, 1], -1) - np.roll(L[:, 0], -1) * L[:, 1]))
 
 
 #: How many joint tolerances from a closed loop a parallel open fragment may run and still be
@@ -315,7 +313,7 @@ def _outside_of(p: Piece, loops: list, joint: float):
     k = int(np.argmin([np.min(np.hypot(*(_f64(L.pts) - mid).T)) for L in loops]))
     L = _f64(loops[k].pts)
     inside = _inside_polygon(q, L)
-    ccw = _signed_area(L) > 0
+    ccw = signed_area(L) > 0
     out_of_material = inside != ccw  # a CCW outline holds its inside, a CW hole its outside
     d = _distances_to_loop(q, L)
     if np.mean(out_of_material & (d > joint)) > 0.5:

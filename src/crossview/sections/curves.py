@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.polyline import signed_area
 
 __all__ = ["Curve", "Sections", "END_REASONS"]
 
@@ -83,8 +84,7 @@ class Curve:
         """Shoelace area in (u, v); positive for counter-clockwise. 0 for open curves."""
         if not self.closed or len(self.points2d) < 3:
             return 0.0
-        x, y = self.points2d[:, 0], self.points2d[:, 1]
-        return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+        return signed_area(self.points2d)
 
     def reversed(self) -> "Curve":
         return Curve(self.points[::-1], self.points2d[::-1], self.closed, tuple(reversed(self.end_reasons)),
