@@ -75,7 +75,7 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                 e = ends[a]
                 if e is None or len(p) < 3:
                     continue
-                tol = tol_scale * (e[6] + e[2]) + 3 * math.hypot(e[7], e[3])
+                tol = _join_tol(e, e, tol_scale)
                 gap = math.hypot(e[4] - e[0], e[5] - e[1])
                 if p.length > 4 * tol:
                     if not trim:
@@ -93,7 +93,7 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0) -> list:
                     f = ends[b]
                     if b == a or f is None:
                         continue
-                    tol = tol_scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
+                    tol = _join_tol(e, f, tol_scale)
                     gap = math.hypot(e[4] - f[0], e[5] - f[1])
                     if gap > (3 * tol if trim else tol):
                         continue
@@ -128,6 +128,13 @@ def _doubles_back(p: Piece, q: Piece, slack: float) -> bool:
     back_t = (gx * tx + gy * ty) < -slack * math.hypot(tx, ty)
     back_h = (gx * hx + gy * hy) < -slack * math.hypot(hx, hy)
     return back_t and back_h
+
+
+def _join_tol(e: tuple, f: tuple, scale: float = 2.0) -> float:
+    """The join tolerance from the tail of the piece with end values ``e`` to the head of the
+    one with ``f`` (:func:`_end_values`): ``scale`` times the two footprints plus three of
+    their combined sigmas."""
+    return scale * (e[6] + f[2]) + 3 * math.hypot(e[7], f[3])
 
 
 def _end_values(p: Piece) -> tuple:
@@ -215,7 +222,7 @@ def _is_spur(p: Piece, pieces: list, loops: list, joint: float) -> bool:
     (and a tenth of the loop) long, one end on the loop, the other ending in nothing (no other
     open piece's end within the join tolerance), most of it out of the loop's material."""
     e = _end_values(p)
-    tol = 2.0 * (e[2] + e[6]) + 3.0 * math.hypot(e[3], e[7])
+    tol = _join_tol(e, e)
     k = _outside_of(p, loops, joint)
     if k is None or p.length > min(SPUR * tol, SPUR_SHARE * loops[k].length):
         return False
