@@ -264,10 +264,24 @@ def test_observations_are_cut_at_leaps():
     assert _split_at_leaps(whole) == [whole]
 
 
+def _piece(pts, fp=0.6, sig=0.01, closed=False, ends=("missing", "missing")):
+    """A piece of unit weights and constant footprint and sigma through ``pts`` (N, 2), mm."""
+    from crossview.model.pieces import Piece
+
+    pts = np.asarray(pts, float)
+    head, tail = ("", "") if closed else ends
+    return Piece(pts, np.ones(len(pts)), np.full(len(pts), fp), np.full(len(pts), sig), closed, head, tail)
+
+
+def _line_piece(x, fp=0.25, sig=0.05):
+    """A piece along the x axis through ``x`` (mm)."""
+    x = np.asarray(x, float)
+    return _piece(np.column_stack([x, np.zeros_like(x)]), fp, sig)
+
+
 def test_overshooting_ends_are_cut_and_joined():
     """Both ends run past the point where they meet (a silhouette's mixed pixels past a tip):
     the overshoots go and the piece closes; ends that never come within tolerance stay open."""
-    from crossview.model.pieces import Piece
     from crossview.model.tidy import close_small_gaps
 
     t = np.arange(126) * (2 * np.pi / 126)  # vertices 0.5 mm apart on a 10 mm circle
@@ -281,25 +295,14 @@ def test_overshooting_ends_are_cut_and_joined():
     pts = np.array(head + body + tail)
     n = len(pts)
 
-    def piece(p):
-        return Piece(p, np.ones(len(p)), np.full(len(p), 0.6), np.full(len(p), 0.01), False, "jump", "jump")
-
     assert np.hypot(*(pts[0] - pts[-1])) > 2 * (0.6 + 0.6) + 0.1  # the ends alone are too far apart
-    (closed,) = close_small_gaps([piece(pts)])
+    (closed,) = close_small_gaps([_piece(pts, ends=("jump", "jump"))])
     assert closed.closed
     r = np.hypot(*closed.pts.T)
     assert np.abs(r - 10.0).max() <= 0.8 + 1e-9 and len(closed) >= n - 4  # only the overshoots went
     # an honest gap (ends 3 mm apart, nothing passing near) stays open
-    (still_open,) = close_small_gaps([piece(np.array([at(10.0, a) for a in t[3:-3]]))])
+    (still_open,) = close_small_gaps([_piece([at(10.0, a) for a in t[3:-3]], ends=("jump", "jump"))])
     assert not still_open.closed
-
-
-def _circle_piece(pts, closed=False):
-    from crossview.model.pieces import Piece
-
-    pts = np.asarray(pts, float)
-    return Piece(pts, np.ones(len(pts)), np.full(len(pts), 0.6), np.full(len(pts), 0.01), closed,
-                 "" if closed else "missing", "" if closed else "missing")
 
 
 def test_spurs_are_cut_and_the_loop_closed():
@@ -317,15 +320,15 @@ def test_spurs_are_cut_and_the_loop_closed():
         return np.asarray(radii)[:, None] * ring[3]
 
     out = spur(np.arange(16.0, 10.2, -0.5))  # 12 points, 6 mm out of the material
-    (cut,) = close_small_gaps([_circle_piece(np.vstack([out, body]))])
+    (cut,) = close_small_gaps([_piece(np.vstack([out, body]))])
     assert cut.closed and len(cut) == len(body)
     assert np.abs(np.hypot(*cut.pts.T) - 10.0).max() < 1e-9  # only the spur went
     inward = spur(np.arange(4.0, 9.8, 0.5))  # the same strand in the material: an inner wall
-    (kept,) = close_small_gaps([_circle_piece(np.vstack([inward, body]))])
+    (kept,) = close_small_gaps([_piece(np.vstack([inward, body]))])
     assert not kept.closed and len(kept) == len(inward) + len(body)
     # a strand 3 mm outside, running alongside the contour, is a second copy of that stretch
     along = 13.0 * ring[[9, 8, 7, 6, 5, 4]]
-    (kept,) = close_small_gaps([_circle_piece(np.vstack([along, body]))])
+    (kept,) = close_small_gaps([_piece(np.vstack([along, body]))])
     assert not kept.closed
 
 
@@ -337,21 +340,13 @@ def test_spur_fragments_beside_a_loop_go_after_carving():
 
     t = np.arange(126) * (2 * np.pi / 126)
     ring = np.column_stack([np.cos(t), np.sin(t)])
-    loop = _circle_piece(10.0 * ring, closed=True)
-    frag = _circle_piece(np.arange(10.2, 16.0, 0.5)[:, None] * ring[30])  # root on the loop, tip 6 mm out
+    loop = _piece(10.0 * ring, closed=True)
+    frag = _piece(np.arange(10.2, 16.0, 0.5)[:, None] * ring[30])  # root on the loop, tip 6 mm out
     assert absorb_alongside_loops([loop, frag], outside="splice") == [loop]
     assert absorb_alongside_loops([loop, frag], outside="keep") == [loop, frag]
     tip = frag.pts[-1]
-    other = _circle_piece(tip + np.column_stack([np.arange(1, 9) * 0.5, np.zeros(8)]))  # continues it
+    other = _piece(tip + np.column_stack([np.arange(1, 9) * 0.5, np.zeros(8)]))  # continues it
     assert absorb_alongside_loops([loop, frag, other], outside="splice") == [loop, frag, other]
-
-
-def _line_piece(x, y=0.0, fp=0.25, sig=0.05):
-    from crossview.model.pieces import Piece
-
-    x = np.asarray(x, float)
-    return Piece(np.column_stack([x, np.full_like(x, y)]), np.ones(len(x)), np.full(len(x), fp),
-                 np.full(len(x), sig), False, "missing", "missing")
 
 
 def test_points_beyond_an_end_extend_it():
