@@ -214,13 +214,14 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     def cells(mask, size, rows):
         """band on the tiles of ``mask``, then the active cells among cell rows ``rows``."""
         if step is not None:
-            _pixels.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL, mask,
-                                 size, band)
+            _pixels.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL,
+                                       mask, size, band)
         else:
             _pixels.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
         _pixels.candidate_cells(band, mask, size, flags)
         a, b = rows[0] * (W - 1), rows[1] * (W - 1)
-        return _pixels.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked, np.flatnonzero(flags[a:b]) + a)
+        return _pixels.find_active_cells(band, r, ang_h, ang_v, tan_max, slack, blocked,
+                                         np.flatnonzero(flags[a:b]) + a)
 
     if tile_mask.size == 1 and H * W >= _HALVES_MIN and H >= 64:
         # A large image in one pass: its upper and lower halves on two threads (each writes its
@@ -239,8 +240,8 @@ def _trace(ctx, n_dev, c0, levels, tile_mask, tile, band):
     visited = np.zeros(2 * int(starts[-1]), np.bool_)
 
     def trace(k_lo, k_hi):
-        return _tracing.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked, levels,
-                              *active, starts, visited, k_lo, k_hi)
+        return _tracing.trace_curves(band, r, *soa, n_dev, c0, _EPS_REL, ang_h, ang_v, tan_max, slack, blocked,
+                                     levels, *active, starts, visited, k_lo, k_hi)
 
     split = _level_split(active[2], counts, len(levels))
     if split is None:
@@ -360,9 +361,10 @@ def _assemble(view, family, raw, R, t, sign) -> Sections:
     if isinstance(family, ParallelPlanes):
         # One frame for all: the planes' origins differ only along the normal, u and v are shared.
         origins = np.array([p.origin for p in family.planes])
-        P, Q = _tracing.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
-                                        np.asarray(t, np.float64), np.ascontiguousarray(family[0]._uv),
-                                        origins, np.asarray(plane_of, np.int64), np.asarray(offsets, np.int64))
+        P, Q = _tracing.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64),
+                                               np.ascontiguousarray(R, np.float64), np.asarray(t, np.float64),
+                                               np.ascontiguousarray(family[0]._uv), origins,
+                                               np.asarray(plane_of, np.int64), np.asarray(offsets, np.int64))
     else:
         X = pts @ R.T + t
         Q = np.empty((len(X), 2))
