@@ -1,0 +1,128 @@
+"""This tree's code against an earlier revision's, side by side in one process.
+
+A refactoring must leave every step as fast as it was. Timings of two processes run one
+after the other differ by more than the change being measured on a shared host, so the
+revision's ``src/crossview`` is exported (``git archive``) into a temporary folder under
+another package name (the package imports itself relatively) and both run in this process,
+in interleaved rounds, on the same inputs. Reported: each step's best and median of the
+rounds and the ratio this tree / revision (below 1: faster now). The results of both are
+compared too (they must agree unless the revision range changed them on purpose).
+
+Steps: the extraction of one 1024 x 1024 seed view on 120 and 300 planes; the three seed
+views' updates (1024 x 1024, 120 planes); the fifteen Buddha scans' updates (where
+``../shared/data`` is present).
+
+    python3 bench/bench_revision.py e915c58 [--rounds 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from io import BytesIO
+from pathlib import Path
+
+import numpy as np
+
+import crossview as cv
+
+ROOT = Path(__file__).resolve().parent.parent
+BUDDHA = ROOT.parent / "shared" / "data" / "stanford-happy-side" / "happySideRight.conf"
+
+
+def load_revision(rev: str, where: Path):
+    """The package as it was at ``rev``, imported as ``crossview_at_rev``."""
+    try:
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src/crossview"], check=True,
+                              capture_output=True).stdout
+    except subprocess.CalledProcessError as exc:
+        sys.exit(f"bench_revision: git archive {rev}: {exc.stderr.decode().strip()}")
+    with tarfile.open(fileobj=BytesIO(blob)) as tar:
+        tar.extractall(where, filter="data")
+    (where / "src" / "crossview").rename(where / "crossview_at_rev")
+    sys.path.insert(0, str(where))
+    return importlib.import_module("crossview_at_rev")
+
+
+def seed_views(mod, size=1024):
+    scene = mod.load_scene(ROOT / "examples" / "seed.toml")
+    sph = importlib.import_module(mod.__name__ + ".sensors").SphericalDevice
+    return [scene.scan_sensor(mod.Sensor(s.name, sph(size, size, s.device.alpha, s.device.beta), s.pose))
+            for s in scene.sensors]
+
+
+def interleaved(steps: dict, rounds: int) -> dict:
+    """{name: [seconds per round]}; the two sides alternate which goes first."""
+    times = {k: [] for k in steps}
+    names = list(steps)
+    for r in range(rounds):
+        for k in names if r % 2 else names[::-1]:
+            t0 = time.perf_counter()
+            steps[k]()
+            times[k].append(time.perf_counter() - t0)
+    return times
+
+
+def report(label: str, now: list, then: list) -> None:
+    print(f"  {label:34s} now {1e3 * min(now):8.2f} ms best, {1e3 * np.median(now):8.2f} median;  "
+          f"then {1e3 * min(then):8.2f} / {1e3 * np.median(then):8.2f};  "
+          f"ratio {min(now) / min(then):.3f} best, {np.median(now) / np.median(then):.3f} median")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("revision", help="a git revision of this repository (e.g. a commit before a refactoring)")
+    ap.add_argument("--rounds", type=int, default=30)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        old = load_revision(args.revision, Path(tmp))
+        sides = {"now": cv, "then": old}
+        views = {k: seed_views(m) for k, m in sides.items()}
+        print(f"this tree against {args.revision}, {args.rounds} interleaved rounds (ratio < 1: faster now)")
+        for n, step in ((120, 0.5), (300, 0.2)):
+            fam = {k: m.ParallelPlanes.from_range([0, 0, 1], 0.25, 0.25 + step * (n - 1), step) for k, m in sides.items()}
+            got = {k: m.extract_sections(views[k][0], fam[k]) for k, m in sides.items()}  # (and warm-up)
+            same = got["now"].num_points == got["then"].num_points
+            t = interleaved({k: (lambda k=k, m=m: m.extract_sections(views[k][0], fam[k])) for k, m in sides.items()},
+                            args.rounds)
+            report(f"extraction, {n} planes{'' if same else ' (POINTS DIFFER)'}", t["now"], t["then"])
+        planes = {k: m.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5) for k, m in sides.items()}
+        per_view = {k: [[] for _ in views[k]] for k in sides}
+        volume = {}
+
+        def updates(k):
+            model = sides[k].CrossSectionModel(planes[k])
+            for i, v in enumerate(views[k]):
+                t0 = time.perf_counter()
+                model.update(v)
+                per_view[k][i].append(time.perf_counter() - t0)
+            volume[k] = model.volume
+
+        interleaved({k: (lambda k=k: updates(k)) for k in sides}, args.rounds)
+        for i in range(len(views["now"])):
+            report(f"seed update, view {i + 1}", per_view["now"][i][1:], per_view["then"][i][1:])
+        print(f"  seed volumes: now {volume['now']!r}, then {volume['then']!r}")
+        if BUDDHA.is_file():
+            scans = {k: importlib.import_module(m.__name__ + ".rangeimage.readers").read_conf(BUDDHA)
+                     for k, m in sides.items()}
+            fam = {k: m.parse_planes("y:0.010:0.240:0.002") for k, m in sides.items()}
+            points = {}
+
+            def buddha(k):
+                model = sides[k].CrossSectionModel(fam[k])
+                for v in scans[k]:
+                    model.update(v)
+                points[k] = sum(len(c.points) for j in range(len(fam[k])) for c in model[j])
+
+            t = interleaved({k: (lambda k=k: buddha(k)) for k in sides}, max(3, args.rounds // 5))
+            report("Buddha, 15 updates", t["now"][1:], t["then"][1:])
+            print(f"  Buddha contour points: now {points['now']}, then {points['then']}")
+
+
+if __name__ == "__main__":
+    main()
