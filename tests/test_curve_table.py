@@ -44,17 +44,38 @@ def test_the_table_round_trips_through_its_file_and_lists(sections, tmp_path):
         CurveTable.load(tmp_path / "bad.npz")
 
 
-def test_the_table_is_shapelys_ragged_array(sections):
-    t = sections.table
-    k = int(t.plane[len(t) // 2])
-    geoms = t.to_shapely(k)
-    idx = t.of_plane(k)
-    assert len(geoms) == len(idx)
-    for g, c in zip(geoms, idx):
+@pytest.fixture(scope="module")
+def open_and_closed(seed_scene, sections):
+    """One view's open curves and the three views' closed contours in one table."""
+    model = cv.CrossSectionModel(PLANES)
+    for s in seed_scene.sensors:
+        model.update(seed_scene.scan_sensor(s))
+    bare = [CurveTable(t.offsets, t.plane, t.closed, t.ends, t.points2d) for t in (sections.table, model.table())]
+    return CurveTable.concat(bare)
+
+
+def test_the_table_is_shapelys_ragged_array(open_and_closed):
+    t = open_and_closed
+    assert t.closed.any() and (~t.closed).any()  # both kinds are checked
+    geoms = t.to_shapely()
+    assert len(geoms) == len(t)
+    for c, g in enumerate(geoms):
         q = t.points2d[t.offsets[c]:t.offsets[c + 1]]
-        kind, coords, offsets = shapely.to_ragged_array([g])
-        assert np.allclose(coords[: len(q)], q)  # (a ring repeats its first point at the end)
         assert isinstance(g, shapely.LinearRing if t.closed[c] else shapely.LineString)
+        coords = shapely.get_coordinates(g)
+        assert np.array_equal(coords[: len(q)], q) and len(coords) == len(q) + bool(t.closed[c])
+    opened = t.take(np.flatnonzero(~t.closed))  # open curves: the table's arrays are the ragged array
+    kind, coords, (offsets,) = shapely.to_ragged_array(opened.to_shapely())
+    assert kind == shapely.GeometryType.LINESTRING
+    assert np.array_equal(coords, opened.points2d) and np.array_equal(offsets, opened.offsets)
+    k = int(t.plane[np.flatnonzero(t.closed)[0]])
+    assert all(isinstance(g, shapely.LinearRing) == bool(cl) for g, cl in zip(t.to_shapely(k), t.closed[t.of_plane(k)]))
+    back = CurveTable.from_shapely(geoms, t.plane)
+    for key in ("offsets", "plane", "closed", "points2d"):
+        assert np.array_equal(getattr(back, key), getattr(t, key)), key
+    assert np.all(back.ends[t.closed] == EndReason.NONE) and np.all(back.ends[~t.closed] == EndReason.MISSING)
+    with pytest.raises(cv.InputError, match="geometry 1 is a .*Polygon.* LinearRing"):
+        CurveTable.from_shapely([geoms[0], shapely.box(0, 0, 1, 1)], 0)
     both = t.take(np.array([0, len(t) - 1]))
     assert len(both) == 2 and both.num_points == int(t.sizes[0] + t.sizes[-1])
     assert np.array_equal(both.points2d[-t.sizes[-1]:], t.points2d[-t.sizes[-1]:])

@@ -190,25 +190,63 @@ class CurveTable:
                      rng[sl] if rng is not None else np.full(n, np.nan), view)
 
     def to_shapely(self, plane: int | None = None):
-        """The curves (of one plane, or all) as shapely geometries in plane coordinates, from the
-        table's ragged arrays in one call: open curves LineStrings, closed ones LinearRings."""
+        """The curves (of one plane, or all) as shapely geometries in plane coordinates: open
+        curves LineStrings, closed ones LinearRings (which repeat their first point).
+
+        The open curves' ``points2d`` and ``offsets`` are shapely 2's ragged array of
+        LineStrings as they are (``shapely.from_ragged_array(LINESTRING, points2d, (offsets,))``);
+        shapely has no ragged form of rings, so both kinds are made by one vectorised call each.
+        """
         import shapely
 
         t = self if plane is None else self.take(self.of_plane(plane))
         out = np.empty(len(t), dtype=object)
-        for is_closed in (False, True):
+        for is_closed, make in ((False, shapely.linestrings), (True, shapely.linearrings)):
             sel = np.flatnonzero(t.closed == is_closed)
-            if not len(sel):
-                continue
-            part = t.take(sel)
-            coords, offsets = part.points2d.astype(np.float64), part.offsets
-            if is_closed:  # a ring repeats its first point
-                rows = np.concatenate([np.arange(a, b).tolist() + [a] for a, b in zip(offsets[:-1], offsets[1:])])
-                coords = coords[rows.astype(np.int64)]
-                offsets = offsets + np.arange(len(offsets))
-            kind = shapely.GeometryType.LINEARRING if is_closed else shapely.GeometryType.LINESTRING
-            out[sel] = shapely.from_ragged_array(kind, coords, (offsets,))
+            if len(sel):
+                part = t.take(sel)
+                out[sel] = make(part.points2d.astype(np.float64), indices=np.repeat(np.arange(len(sel)), part.sizes))
         return out
+
+    @classmethod
+    def from_shapely(cls, geometries, plane, ends=EndReason.MISSING) -> "CurveTable":
+        """A table of 2-D curves given as shapely LineStrings and LinearRings (the inverse of
+        :meth:`to_shapely`; rings become closed curves).
+
+        Parameters
+        ----------
+        geometries : sequence of shapely LineString or LinearRing, plane (u, v), model units
+        plane : int or (C,) int
+            The plane index of every curve, or of each.
+        ends : EndReason, optional
+            The end reason given to both ends of the open curves (a drawn curve does not know
+            why it stops); closed curves get ``NONE``.
+
+        Returns
+        -------
+        CurveTable
+            Without 3-D points (only the family knows where its planes are).
+        """
+        import shapely
+
+        g = np.asarray(list(geometries), dtype=object)
+        if len(g) == 0:
+            return cls.empty(with_points=False)
+        kinds = shapely.get_type_id(g)
+        ok = (kinds == shapely.GeometryType.LINESTRING) | (kinds == shapely.GeometryType.LINEARRING)
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise InputError(f"curve table from shapely: geometry {i} is a {getattr(g[i], 'geom_type', type(g[i]).__name__)}"
+                             " (valid: LineString, LinearRing)")
+        closed = kinds == shapely.GeometryType.LINEARRING
+        coords = shapely.get_coordinates(g)
+        sizes = shapely.get_num_coordinates(g).astype(np.int64)
+        keep = np.ones(len(coords), bool)
+        keep[np.cumsum(sizes)[closed] - 1] = False  # a ring's repeated first point
+        off = np.concatenate([[0], np.cumsum(sizes - closed)])
+        plane = np.broadcast_to(np.asarray(plane, np.int32), (len(g),))
+        code = np.where(closed, EndReason.NONE, EndReason(ends)).astype(np.int8)
+        return cls(off, plane, closed, np.stack([code, code], axis=1), coords[keep])
 
     # -- files -----------------------------------------------------------------
     def to_arrays(self) -> dict:
