@@ -483,19 +483,21 @@ class CrossSectionModel:
         allp = np.vstack(pts)
         return np.array([allp.min(axis=0), allp.max(axis=0)])
 
-    def to_mesh(self, **kw):
-        """A watertight triangle mesh through the closed contours (see mesh.contours_to_mesh).
+    def to_mesh(self, open: bool = False):
+        """The triangle mesh through the contours (:func:`~crossview.model.mesh.contours_to_mesh`):
+        watertight for a complete model; ``open=True`` meshes what an incomplete one has seen,
+        its gaps the mesh's boundaries.
 
-        Raises InputError while the model is incomplete. The default mesh is cached
-        until the next update.
+        Raises InputError while the model is incomplete and ``open`` is False. Cached until
+        the next update (a copy is returned).
         """
         from .mesh import contours_to_mesh
 
-        if kw:
-            return contours_to_mesh(self, **kw)
         if self._mesh is None:
-            self._mesh = contours_to_mesh(self)
-        return self._mesh.copy()
+            self._mesh = {}
+        if bool(open) not in self._mesh:
+            self._mesh[bool(open)] = contours_to_mesh(self, open=bool(open))
+        return self._mesh[bool(open)].copy()
 
     def __repr__(self):
         return (f"<CrossSectionModel {len(self.planes)} planes, {len(self.views)} views, "
