@@ -35,15 +35,15 @@ def contours_to_mesh(model, open: bool = False):
     Between two adjacent planes the loops are paired by the overlap of the regions they
     bound (a loop's own face: its polygon less the loops directly inside it), outer loops
     with outer loops and holes with holes. A pair of loops is tiled by merging their
-    parameters (a triangle per vertex of either; the lower loop's vertices at their nearest
-    points on the upper loop, so that differently sampled edges and corners match); where a loop splits or loops
-    merge (branching), the loops of each side are first joined into one sequence by
-    bridges through a vertex between the planes (Christiansen and Sederberg, 1978). A loop
-    without a partner on one side is capped there by a flat face on its own plane (GEOS's
-    constrained Delaunay triangulation onto the loop's own points), with the loops nested
-    in it as its holes. The mesh's
-    cross-section on each plane is that plane's contours exactly; its volume is that of
-    the model's solid between the first and last planes, the caps lying on them.
+    parameters, a triangle per vertex of either (the lower loop's vertices at their
+    nearest points on the upper loop, so that edges and corners sampled differently
+    match). Where a loop splits or loops merge (branching), the loops of each side are
+    first joined into one sequence by bridges through a vertex between the planes
+    (Christiansen and Sederberg, 1978). A loop without a partner on one side is capped
+    there by a flat face on its own plane (GEOS's constrained Delaunay triangulation onto
+    the loop's own points), with the loops nested in it as its holes. The mesh's
+    cross-section on each plane is that plane's contours exactly; between the planes it
+    interpolates linearly (docs/model.md).
     """
     import trimesh
 
