@@ -139,8 +139,6 @@ def test_full_disk_leaves_nothing_partial(tmp_path, monkeypatch, capsys, whole):
     before = _all_files(tmp_path)
     views = [str(tmp_path / "views" / "s.npz"), str(tmp_path / "views" / "t.npz")]
     commands = [["simulate", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "new"), "-q", "--figures"],
-                ["export", str(tmp_path / "m.db"), "--contours", str(tmp_path / "c.json"),
-                 "--points", str(tmp_path / "p.ply")],
                 ["import", *views, "-o", str(tmp_path / "imported")],
                 ["fuse", *views, "--planes", "z:-10:10:5", "-o", str(tmp_path / "fused"), "-q"]]
     if whole == 0:  # (commands that write a single file)
@@ -156,6 +154,18 @@ def test_full_disk_leaves_nothing_partial(tmp_path, monkeypatch, capsys, whole):
         for d in ("new", "imported", "fused"):
             assert not (tmp_path / d).exists()
         monkeypatch.undo()
+    # export's outputs are independent: each is whole or absent, one line for each that is not
+    _disk_full_after(monkeypatch, whole)
+    capsys.readouterr()
+    assert main(["export", str(tmp_path / "m.db"), "--contours", str(tmp_path / "c.json"),
+                 "--points", str(tmp_path / "p.ply")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 - whole and all("no space left on the device" in e for e in err), err
+    assert err[-1].startswith(f"crossview export: error: {tmp_path / 'p.ply'} not written")
+    monkeypatch.undo()
+    assert _all_files(tmp_path) == sorted(before + ["c.json"] * whole)
+    if whole:
+        assert cv.read_contours(tmp_path / "c.json")["version"] == 2
 
 
 def test_new_on_a_full_disk_or_a_read_only_folder_leaves_no_file(tmp_path, monkeypatch, capsys):

@@ -13,10 +13,14 @@ Public API (see docs/):
 - cross-sections: :class:`ParallelPlanes`, :class:`GuidePlanes`,
   :class:`RadialPlanes`, :func:`extract_sections` (curves as :class:`Curve`
   in :class:`Sections`), :func:`parse_planes`, :func:`median_ranges`,
-  :func:`jump_edge_map`.
+  :func:`jump_edge_map`;
+- the model: :class:`CrossSectionModel` (``to_mesh``), :class:`Gap`;
+- files for other tools: :func:`write_contours` (JSON, DXF, SVG, CSV), :func:`write_points`
+  (PLY, XYZ, CSV, LAS, LAZ), :func:`write_mesh` (STL, OBJ, PLY, glTF, GLB, OFF),
+  :func:`contours_document`, :func:`read_contours`, :func:`model_points`.
 """
 
-from .errors import CrossviewError, FileFormatError, GeometryError, InputError, SceneError
+from .errors import CrossviewError, FileFormatError, GeometryError, InputError, ModelIncompleteError, SceneError
 from .geometry import Plane, Pose, look_at_rotation, rotation_matrix
 from .solids import Solid, box, cone, cylinder, difference, ellipsoid, intersection, mesh, sphere, torus, union
 from .scene import Scene, load_scene
@@ -28,10 +32,11 @@ from .model import CrossSectionModel, Gap
 from .sections import (Curve, GuidePlanes, ParallelPlanes, RadialPlanes, Sections, extract_sections,
                        jump_edge_map, median_ranges, parse_planes)
 
+from .export import contours_document, model_points, read_contours, write_contours, write_mesh, write_points
 from ._version import __version__
 
 __all__ = [
-    "CrossviewError", "FileFormatError", "GeometryError", "InputError", "SceneError",
+    "CrossviewError", "FileFormatError", "GeometryError", "InputError", "ModelIncompleteError", "SceneError",
     "Plane", "Pose", "look_at_rotation", "rotation_matrix",
     "Scene", "Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "load_scene", "mesh",
     "sphere", "torus", "union",
@@ -41,5 +46,6 @@ __all__ = [
     "Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
     "jump_edge_map", "median_ranges", "parse_planes",
     "CrossSectionModel", "Gap",
+    "contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points",
     "__version__",
 ]

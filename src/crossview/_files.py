@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .errors import FileFormatError
 
-__all__ = ["atomic_write", "write_trimesh", "check_output", "check_outputs", "output_name", "unique_names",
+__all__ = ["atomic_write", "check_output", "check_outputs", "output_name", "unique_names",
            "os_error", "Outputs"]
 
 _UMASK = os.umask(0)
@@ -176,19 +176,3 @@ def _unlink(tmp) -> None:
         pass
 
 
-MESH_TYPES = (".stl", ".ply", ".obj")
-
-
-def write_trimesh(geometry, path, file_type: str | None = None) -> None:
-    """Export a trimesh mesh or point cloud whole or not at all.
-
-    The file type is ``file_type`` when given, else the suffix (one of MESH_TYPES).
-    """
-    path = Path(path)
-    if file_type is None:
-        ext = path.suffix.lower()
-        if ext not in MESH_TYPES:
-            raise FileFormatError(f"{path}: file type {ext!r} is not one of {', '.join(MESH_TYPES)}")
-        file_type = ext[1:]
-    data = geometry.export(file_type=file_type)
-    atomic_write(path, lambda fh: fh.write(data if isinstance(data, bytes) else data.encode()))

@@ -14,6 +14,7 @@ __all__ = [
     "SceneError",
     "FileFormatError",
     "GeometryError",
+    "ModelIncompleteError",
 ]
 
 
@@ -27,6 +28,11 @@ class InputError(CrossviewError, ValueError):
 
 class SceneError(InputError):
     """A scene description (TOML file or dict) is invalid; the message names the key."""
+
+
+class ModelIncompleteError(InputError):
+    """What was asked needs a complete model (every plane closed) and this one is not: a
+    watertight mesh, say. The CLI exits with status 3 for it."""
 
 
 class FileFormatError(CrossviewError, OSError):

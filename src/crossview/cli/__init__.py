@@ -2,6 +2,9 @@
 
 import argparse
 
+#: exit statuses (docs/cli.md)
+EXIT_OK, EXIT_USER, EXIT_INCOMPLETE, EXIT_INTERRUPTED = 0, 2, 3, 130
+
 
 def command_parser(sub, name: str, help: str, description: str, epilog: str):
     """A subcommand's parser: one-line help, a description, and an epilog with its example

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import add_planes_options, command_parser, planes_of
+from . import EXIT_INCOMPLETE, EXIT_USER, add_planes_options, command_parser, planes_of
 
 def _parser(sub, name, help, description, example):
     return command_parser(sub, name, help, description, "example:\n  " + example)
@@ -51,13 +51,20 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(run=run_history)
 
-    p = _parser(sub, "export", "export contours, mesh and points", "Write the contours (JSON), the mesh "
-                "(STL, PLY or OBJ; complete models) and the contour points (PLY).",
-                "crossview export seed.db --contours seed.json --mesh seed.stl --points seed.ply")
+    p = _parser(sub, "export", "export contours, mesh and points",
+                "Write the contours, the mesh and the contour points, each in the format its extension "
+                "names (an unknown extension is refused with the list). Each output is written whole or "
+                "not at all and independently of the others: a mesh refused because the model is "
+                "incomplete does not stop the points (exit status 3 then; --open writes the seen surface).",
+                "crossview export seed.db --contours seed.dxf --mesh seed.glb --points seed.laz")
     p.add_argument("model", metavar="MODEL")
-    p.add_argument("--contours", metavar="FILE.json")
-    p.add_argument("--mesh", metavar="FILE")
-    p.add_argument("--points", metavar="FILE.ply")
+    p.add_argument("--contours", metavar="FILE", help="contours: .json, .dxf, .svg, .csv")
+    p.add_argument("--mesh", metavar="FILE", help="mesh: .stl, .obj, .ply, .glb, .gltf, .off")
+    p.add_argument("--points", metavar="FILE", help="contour points: .ply, .xyz, .csv, .las, .laz")
+    p.add_argument("--open", action="store_true",
+                   help="mesh an incomplete model's seen surface (gaps as its boundaries; not watertight)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--json", action="store_true", help="one JSON object: what was written, what was not and why")
     p.set_defaults(run=run_export)
 
     p = _parser(sub, "show", "picture of a model",
@@ -181,37 +188,40 @@ def run_history(args) -> int:
 
 
 def run_export(args) -> int:
-    from .._files import atomic_write as _atomic_write
-    from .._files import write_trimesh
-    from ..errors import InputError
+    from .._files import check_outputs
+    from ..errors import CrossviewError, InputError, ModelIncompleteError
+    from ..export import CONTOUR_TYPES, MESH_TYPES, POINT_TYPES, write_contours, write_mesh, write_points
+    from ..export._kinds import file_type
 
-    from .._files import Outputs, check_outputs
-
-    if not (args.contours or args.mesh or args.points):
+    jobs = [(kind, path, writer, types) for kind, path, writer, types in (
+        ("contours", args.contours, write_contours, CONTOUR_TYPES),
+        ("mesh", args.mesh, lambda m, p: write_mesh(m, p, open=args.open), MESH_TYPES),
+        ("points", args.points, write_points, POINT_TYPES)) if path]
+    if not jobs:
         raise InputError("export: give at least one of --contours, --mesh, --points")
-    # every output checked before anything is written: none over the model, none a folder
-    check_outputs([args.contours, args.mesh, args.points], [args.model])
+    # every output checked before anything is written: none over the model, none twice, known types
+    check_outputs([path for _, path, _, _ in jobs], [args.model])
+    for kind, path, _, types in jobs:
+        file_type(path, types, kind)
     with _open(args.model, readonly=True) as db:
         model = db.model()
-        # everything made first (a mesh of an incomplete model fails here), then written as a set
-        jobs = []
-        if args.contours:
-            text = json.dumps(db.contours()).encode()
-            jobs.append((args.contours, lambda path: _atomic_write(path, lambda fh: fh.write(text))))
-        if args.mesh:
-            mesh = model.to_mesh()
-            jobs.append((args.mesh, lambda path: write_trimesh(mesh, path)))
-        if args.points:
-            import numpy as np
-            import trimesh
-
-            pts = [c.points for k in range(len(model)) for c in model[k]]
-            cloud = trimesh.PointCloud(np.vstack(pts) if pts else np.zeros((0, 3)))
-            jobs.append((args.points, lambda path: write_trimesh(cloud, path, "ply")))
-    with Outputs() as written:
-        for path, job in jobs:
-            written.write(path, job)
-    return 0
+    done, refused, status = [], [], 0
+    for kind, path, writer, _ in jobs:
+        t0 = time.perf_counter()
+        try:
+            writer(model, path)
+        except CrossviewError as exc:  # this output only: each is whole or absent, the others go on
+            refused.append({"kind": kind, "file": str(path), "reason": str(exc)})
+            print(f"crossview export: error: {path} not written: {exc}", file=sys.stderr)
+            status = max(status, EXIT_INCOMPLETE if isinstance(exc, ModelIncompleteError) else EXIT_USER)
+            continue
+        done.append({"kind": kind, "file": str(path), "bytes": Path(path).stat().st_size,
+                     "seconds": round(time.perf_counter() - t0, 3)})
+        if not (args.quiet or args.json):
+            print(f"{path}: {kind}, {done[-1]['bytes']:,} bytes")
+    if args.json:
+        print(json.dumps({"format": "crossview-export", "version": 1, "written": done, "not_written": refused}))
+    return status
 
 
 def run_show(args) -> int:

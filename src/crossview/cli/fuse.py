@@ -11,7 +11,7 @@ EXAMPLE = """example:
       simulates the seed example's three views and fuses them view by view; writes
       out/view1-intensity.png, out/model-after-view1.png, ..., out/model.stl and out/report.json"""
 
-from .._files import MESH_TYPES
+from ..export.meshes import MESH_TYPES
 from . import add_planes_options, command_parser, planes_of
 
 
@@ -28,8 +28,10 @@ def register(sub) -> None:
                    help="a scene file (.toml, simulated), range-image files (.npz), PLY range grids or .conf files")
     add_planes_options(p)
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder (created if missing)")
-    p.add_argument("--mesh", metavar="EXT", default=".stl", choices=MESH_TYPES,
-                   help="mesh file type: .stl, .ply or .obj (default .stl)")
+    p.add_argument("--mesh", metavar="EXT", default=".stl", choices=list(MESH_TYPES),
+                   help=f"mesh file type: {', '.join(MESH_TYPES)} (default .stl)")
+    p.add_argument("--open", action="store_true",
+                   help="when the model stays incomplete, write its seen surface as the mesh (not watertight)")
     p.add_argument("--no-figures", action="store_true", help="skip the pictures")
     p.add_argument("-q", "--quiet", action="store_true", help="no per-view lines")
     p.set_defaults(run=run)
@@ -48,7 +50,7 @@ def _run(args, written) -> int:
     from ..model.report import fuse_report, view_record
     from ..scene import load_views, volume_between
     from .._files import atomic_write as _atomic_write
-    from .._files import write_trimesh
+    from ..export import write_mesh
 
     planes = planes_of(args)
     out = written.folder(args.output)
@@ -83,11 +85,11 @@ def _run(args, written) -> int:
             for name, pic in pictures:
                 written.write(out / name, lambda path, pic=pic: save_png(pic, path))
     mesh = mesh_s = path = None
-    if model.complete:
+    if model.complete or args.open:
         t1 = time.perf_counter()
-        mesh = model.to_mesh()
+        mesh = model.to_mesh(open=not model.complete)
         path = out / f"model{args.mesh}"
-        written.write(path, lambda p: write_trimesh(mesh, p))
+        written.write(path, lambda p: write_mesh(model, p, open=not model.complete))
         mesh_s = time.perf_counter() - t1
     # the model knows nothing beyond its first and last planes: compare with the solid between them
     exact = volume_between(scene, planes) if scene is not None else None

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import CrossviewError
-from . import db, fuse, importer, sections, simulate
+from ..errors import CrossviewError, ModelIncompleteError
+from . import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USER, db, fuse, importer, sections, simulate
 
 __all__ = ["main", "build_parser"]
 
@@ -36,10 +36,10 @@ def main(argv=None) -> int:
     except CrossviewError as exc:
         # User mistakes: one line naming the file, key or value; never a traceback.
         print(f"crossview {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_INCOMPLETE if isinstance(exc, ModelIncompleteError) else EXIT_USER
     except KeyboardInterrupt:
         print(f"crossview {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -276,21 +276,6 @@ class ModelDatabase:
                 "surface_area": area, "units": model.units or self.units or "", "bytes": model.nbytes,
                 "points": model.num_points}
 
-    def contours(self) -> dict:
-        """The latest model's contours as plain data (format "crossview-contours", what
-        ``crossview export --contours`` writes): per plane its origin, normal, curves (modeling-
-        frame points, closed flag), area and completeness."""
-        model = self.model()
-        planes = []
-        for k in range(len(model)):
-            plane = model.planes[k]
-            curves = [{"closed": c.closed, "points": c.points.tolist()} for c in model[k]]
-            planes.append({"index": k, "origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
-                           "curves": curves, "area": model.area(k), "complete": model.plane_closed(k)})
-        return {"format": "crossview-contours", "version": 1, "units": model.units or self.units or "",
-                "planes": planes, "complete": model.complete, "completeness": model.completeness,
-                "volume": model.volume}
-
     def history(self) -> list[dict]:
         rows = self._conn.execute(
             "SELECT v.seq, v.name, v.hash, v.added_at, s.completeness, s.closed_planes, s.gaps, s.volume "

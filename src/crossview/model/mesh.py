@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ModelIncompleteError
 from ..sections.planes import ParallelPlanes
 from . import _tiling
 
@@ -50,7 +50,7 @@ def contours_to_mesh(model, open: bool = False):
     if not isinstance(model.planes, ParallelPlanes):
         raise InputError("to_mesh: needs a parallel plane family")
     if not open and not model.complete:
-        raise InputError(f"to_mesh: the model is incomplete ({model.closed_planes} of {len(model)} planes "
+        raise ModelIncompleteError(f"to_mesh: the model is incomplete ({model.closed_planes} of {len(model)} planes "
                          "closed; open=True meshes what was seen)")
     family = model.planes
     order = np.argsort(family.heights)

@@ -25,8 +25,11 @@ def fuse_report(model, views: list, load_s: float = 0.0, mesh=None, mesh_path=No
               "closed_planes": model.closed_planes, "gaps": len(model.gaps()), "volume": model.volume,
               "volume_bounds": list(model.volume_bounds), "load_s": load_s}
     if mesh is not None:
-        report.update(mesh=str(mesh_path), mesh_watertight=bool(mesh.is_watertight), mesh_volume=float(mesh.volume),
-                      mesh_s=mesh_s, surface_area=float(mesh.area))
+        closed = bool(mesh.is_watertight)
+        # an open mesh (the seen surface of an incomplete model) encloses no volume
+        report.update(mesh=str(mesh_path), mesh_watertight=closed, mesh_triangles=len(mesh.faces),
+                      mesh_volume=float(mesh.volume) if closed else None, mesh_s=mesh_s,
+                      surface_area=float(mesh.area))
     if exact_volume is not None:
         report["exact_volume"] = exact_volume
         if model.volume is not None:
