@@ -1,7 +1,13 @@
+import os
+
 import numpy as np
 import pytest
 
 import crossview as cv
+
+# The CLI's first-run warm-up (cli/_warmup.py) would add its two lines to whichever command a
+# test runs first on a cold cache; tests/test_first_run.py tests it on its own.
+os.environ["CROSSVIEW_WARMUP"] = "0"
 
 
 def spherical_sensor(position, look_at, rows=96, cols=96, alpha=(-10.0, 10.0), beta=(-10.0, 10.0), up=(0, 0, 1),

@@ -20,20 +20,26 @@ Public API (see docs/):
   :func:`contours_document`, :func:`read_contours`, :func:`model_points`.
 """
 
-from .errors import CrossviewError, FileFormatError, GeometryError, InputError, ModelIncompleteError, SceneError
-from .geometry import Plane, Pose, look_at_rotation, rotation_matrix
-from .solids import Solid, box, cone, cylinder, difference, ellipsoid, intersection, mesh, sphere, torus, union
-from .scene import Scene, load_scene
-from .sensors import GridDevice, NoiseModel, PinholeDevice, Sensor, SphericalDevice
-from .rbuffer import RBuffer
-from .rangeimage import RangeImage, load_view
-from .display import floating_horizon, intensity_image
-from .model import CrossSectionModel, Gap
-from .sections import (Curve, GuidePlanes, ParallelPlanes, RadialPlanes, Sections, extract_sections,
-                       jump_edge_map, median_ranges, parse_planes)
-
-from .export import contours_document, model_points, read_contours, write_contours, write_mesh, write_points
 from ._version import __version__
+from .errors import CrossviewError, FileFormatError, GeometryError, InputError, ModelIncompleteError, SceneError
+
+# The rest is imported when first used (PEP 562), as scikit-image does: ``import crossview``
+# stays light, and ``crossview COMMAND`` starts without loading every dependency.
+_LAZY = {
+    ".geometry": ["Plane", "Pose", "look_at_rotation", "rotation_matrix"],
+    ".solids": ["Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "mesh", "sphere",
+                "torus", "union"],
+    ".scene": ["Scene", "load_scene"],
+    ".sensors": ["GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice"],
+    ".rbuffer": ["RBuffer"],
+    ".rangeimage": ["RangeImage", "load_view"],
+    ".display": ["floating_horizon", "intensity_image"],
+    ".model": ["CrossSectionModel", "Gap"],
+    ".sections": ["Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
+                  "jump_edge_map", "median_ranges", "parse_planes"],
+    ".export": ["contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points"],
+}
+_HOME = {name: module for module, names in _LAZY.items() for name in names}
 
 __all__ = [
     "CrossviewError", "FileFormatError", "GeometryError", "InputError", "ModelIncompleteError", "SceneError",
@@ -49,3 +55,24 @@ __all__ = [
     "contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points",
     "__version__",
 ]
+
+
+_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene",
+                "sections", "sensors", "solids"}
+
+
+def __getattr__(name):
+    import importlib
+
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f".{name}", __name__)
+    module = _HOME.get(name)
+    if module is None:
+        raise AttributeError(f"module 'crossview' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # (once: the next lookup is an ordinary attribute)
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -11,6 +11,8 @@ from . import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USER, db, fuse, importer, 
 __all__ = ["main", "build_parser"]
 
 COMMANDS = (simulate, sections, fuse, db, importer)
+#: commands that run the numba kernels (compiled before they start on a first run: _warmup.py)
+_KERNEL_COMMANDS = {"simulate", "sections", "fuse", "add", "model", "import"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,6 +34,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command in _KERNEL_COMMANDS:
+            from ._warmup import ensure
+
+            ensure(quiet=getattr(args, "quiet", False))
         return int(args.run(args) or 0)
     except CrossviewError as exc:
         # User mistakes: one line naming the file, key or value; never a traceback.

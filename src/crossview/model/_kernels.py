@@ -11,7 +11,7 @@ so a new stretch far from every piece costs a subtraction per point.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 
 #: Segments per chunk of the two-level search (a box per chunk).
@@ -38,30 +38,6 @@ def _chunk_boxes(P, nxt):
         box[c, 2] = x1
         box[c, 3] = y1
     return box
-
-
-@njit(cache=True)
-def _nearest_segment(x, y, P, nxt, box, lo, hi, at, bt, best):
-    """Exact nearest segment g -> nxt[g] with lo <= g < hi: (g, t, distance); g = -1 if none.
-
-    Chunks whose box is farther than the best so far are skipped; (at, bt, best) is a
-    known candidate to beat (at = -1, best = inf when there is none).
-    """
-    for c in range(lo // _CHUNK, (hi + _CHUNK - 1) // _CHUNK):
-        ox = max(box[c, 0] - x, x - box[c, 2], 0.0)
-        oy = max(box[c, 1] - y, y - box[c, 3], 0.0)
-        if ox * ox + oy * oy >= best * best:
-            continue
-        for g in range(max(c * _CHUNK, lo), min((c + 1) * _CHUNK, hi)):
-            j = nxt[g]
-            if j == g:
-                continue
-            t, d = _seg_project(x, y, P[g, 0], P[g, 1], P[j, 0], P[j, 1])
-            if d < best:
-                best = d
-                at = g
-                bt = t
-    return at, bt, best
 
 
 @njit(cache=True, inline="always")  # (called per point: inlined, 6% off the merge, same results)
@@ -108,6 +84,35 @@ def _seg_project(px, py, ax, ay, bx, by):
     cx = ax + t * dx - px
     cy = ay + t * dy - py
     return t, np.sqrt(cx * cx + cy * cy)
+
+
+# one signature for every caller (read-only points take writable ones too): without it numba
+# compiled four variants, for the literal 0 and -1 some callers pass and for writable points
+@njit(types.Tuple((types.int64, types.float64, types.float64))(
+    types.float64, types.float64, types.Array(types.float64, 2, "C", readonly=True), types.Array(types.int64, 1, "C"),
+    types.Array(types.float64, 2, "C"), types.int64, types.int64, types.int64, types.float64, types.float64),
+    cache=True)
+def _nearest_segment(x, y, P, nxt, box, lo, hi, at, bt, best):
+    """Exact nearest segment g -> nxt[g] with lo <= g < hi: (g, t, distance); g = -1 if none.
+
+    Chunks whose box is farther than the best so far are skipped; (at, bt, best) is a
+    known candidate to beat (at = -1, best = inf when there is none).
+    """
+    for c in range(lo // _CHUNK, (hi + _CHUNK - 1) // _CHUNK):
+        ox = max(box[c, 0] - x, x - box[c, 2], 0.0)
+        oy = max(box[c, 1] - y, y - box[c, 3], 0.0)
+        if ox * ox + oy * oy >= best * best:
+            continue
+        for g in range(max(c * _CHUNK, lo), min((c + 1) * _CHUNK, hi)):
+            j = nxt[g]
+            if j == g:
+                continue
+            t, d = _seg_project(x, y, P[g, 0], P[g, 1], P[j, 0], P[j, 1])
+            if d < best:
+                best = d
+                at = g
+                bt = t
+    return at, bt, best
 
 
 @njit(cache=True, nogil=True)

@@ -106,7 +106,15 @@ class Piece:
 
 
 def as_f64(a):
-    return np.ascontiguousarray(a, np.float64)
+    """``a`` as the kernels take it: float64, C-contiguous and read-only. Numba compiles a
+    function once per argument type, and a read-only array is a type of its own: kernels fed
+    both the model's (frozen) arrays and fresh ones were compiled twice, seconds each on a
+    first run. (A read-only view costs nothing; the kernels never write their inputs.)"""
+    b = np.ascontiguousarray(a, np.float64)
+    if b.flags.writeable:
+        b = b.view()
+        b.flags.writeable = False
+    return b
 
 
 def concat_pieces(parts, closed=False):
@@ -284,7 +292,7 @@ _END_KEEP = 4 * _END_SLACK
 def _simplify(pts: np.ndarray, tol: float, closed: bool) -> np.ndarray:
     """Indices of a polyline's vertices kept by Douglas-Peucker at ``tol`` (an open one keeps
     its first and last _END_KEEP points)."""
-    return np.flatnonzero(_dp(np.ascontiguousarray(pts, np.float64), float(tol), closed, _END_KEEP))
+    return np.flatnonzero(_dp(as_f64(pts), float(tol), closed, _END_KEEP))
 
 
 @njit(cache=True, nogil=True)

@@ -46,7 +46,7 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
         thresh = 3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach
         starts = np.zeros(len(others) + 1, np.int64)
         np.cumsum([len(q) for q in others], out=starts[1:])
-        if not any_far(as_f64(p.pts), np.concatenate([q.pts for q in others]).astype(np.float64), starts,
+        if not any_far(as_f64(p.pts), as_f64(np.concatenate([q.pts for q in others])), starts,
                        np.array([q.closed for q in others]), thresh, -2.0, 0):
             merged, grown = merge_curve([q.copy() for q in others], p)
             if grown == 0.0 and len(merged) == len(others):
@@ -441,7 +441,7 @@ def absorb_alongside_loops(pieces: list, scale: float = ALONGSIDE, outside: str 
                 out.append(p)
                 continue
             joint = 3.0 * float(np.median(p.sig)) + float(np.median(p.fp)) + reach
-            if not any_far(as_f64(p.pts), P, starts, flags, scale * joint, SAME_WAY, ALONGSIDE_MIN_WAY):
+            if not any_far(as_f64(p.pts), as_f64(P), starts, flags, scale * joint, SAME_WAY, ALONGSIDE_MIN_WAY):
                 if outside == "absorb" or len(p) < _SPLICE_MIN:
                     continue
                 k = _outside_of(p, loops, joint, geo)

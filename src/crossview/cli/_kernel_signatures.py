@@ -1,0 +1,68 @@
+"""The numba kernels' signatures a run calls (written by ``python -m crossview.cli._warmup
+--record``; read by _warmup.py)."""
+
+SIGNATURES = {
+    'crossview.model._kernels:_nearest_segment': [
+        "(float64, float64, Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), int64, int64, int64, float64, float64)",
+    ],
+    'crossview.model._kernels:any_far': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), float64, float64, int64)",
+    ],
+    'crossview.model._kernels:median': [
+        "(Array(float64, 1, 'C', True, aligned=True),)",
+    ],
+    'crossview.model._kernels:merge_core': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), float64, int64, int64)",
+    ],
+    'crossview.model._kernels:observation_weights': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(int64, 1, 'C', True, aligned=True), Array(bool, 1, 'C', False, aligned=True), float64, float64, float64)",
+    ],
+    'crossview.model._kernels:polyline_length': [
+        "(Array(float64, 2, 'C', True, aligned=True), bool)",
+    ],
+    'crossview.model.carving:_bin_nearest': [
+        "(Array(float32, 1, 'C', True, aligned=True), Array(int32, 1, 'C', False, aligned=True), int64)",
+    ],
+    'crossview.model.carving:_seen_through': [
+        "(Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(uint16, 2, 'C', False, aligned=True))",
+    ],
+    'crossview.model.pieces:_dp': [
+        "(Array(float64, 2, 'C', True, aligned=True), float64, bool, int64)",
+    ],
+    'crossview.model.tidy:_overshoot_kernel': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
+    ],
+    'crossview.rangeimage.readers.ply:_first_items': [
+        "(Array(int64, 1, 'C', False, aligned=True), int64)",
+    ],
+    'crossview.rbuffer._kernels:cull_beams': [
+        "(Array(float64, 2, 'C', True, aligned=True), int64, int64, Array(float64, 3, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 3, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), Array(float32, 1, 'C', False, aligned=True), Array(int16, 1, 'C', False, aligned=True), Array(float32, 1, 'C', False, aligned=True))",
+    ],
+    'crossview.rbuffer._kernels:model_beams': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float32, 2, 'C', False, aligned=True))",
+    ],
+    'crossview.rbuffer._kernels:record_hits': [
+        "(Array(int64, 1, 'C', False, aligned=True), Array(int32, 1, 'C', False, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int16, 1, 'C', False, aligned=True), float64, Array(float32, 1, 'C', False, aligned=True), Array(int16, 1, 'C', False, aligned=True), Array(float32, 1, 'C', False, aligned=True))",
+    ],
+    'crossview.sections._pixels:band_field_uniform': [
+        "(Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, float64, int64, float64, Array(bool, 2, 'C', False, aligned=True), int64, Array(int32, 2, 'C', False, aligned=True))",
+    ],
+    'crossview.sections._pixels:candidate_cells': [
+        "(Array(int32, 2, 'C', False, aligned=True), Array(bool, 2, 'C', False, aligned=True), int64, Array(bool, 1, 'C', False, aligned=True))",
+    ],
+    'crossview.sections._pixels:find_active_cells': [
+        "(Array(int32, 2, 'C', False, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True))",
+    ],
+    'crossview.sections._pixels:median_along': [
+        "(Array(float32, 2, 'C', False, aligned=True), int64, int64)",
+    ],
+    'crossview.sections._tracing:reverse_curves': [
+        "(Array(float64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True))",
+    ],
+    'crossview.sections._tracing:to_shared_frame_planes': [
+        "(Array(float64, 2, 'C', False, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), bool)",
+    ],
+    'crossview.sections._tracing:trace_curves': [
+        "(Array(int32, 2, 'C', False, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), int64, int64)",
+    ],
+}

@@ -1,0 +1,83 @@
+"""The first run's warm-up: the recorded kernel signatures are the ones a run calls."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from crossview.cli import _warmup
+from crossview.cli._kernel_signatures import SIGNATURES
+
+ROOT = Path(__file__).resolve().parent.parent
+
+SEED_RUN = """
+import json, importlib, pkgutil, numba, crossview as cv
+scene = cv.load_scene(%r)
+model = cv.CrossSectionModel(cv.parse_planes("z:0.25:59.75:0.5"))
+for v in scene.scan():
+    model.update(v)
+out = {}
+for info in pkgutil.walk_packages(cv.__path__, "crossview."):
+    if info.name.endswith("__main__"):
+        continue
+    mod = importlib.import_module(info.name)
+    for name, f in vars(mod).items():
+        if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == mod.__name__ and f.signatures:
+            out[mod.__name__ + ":" + name] = [repr(s) for s in f.signatures]
+print(json.dumps(out))
+""" % str(ROOT / "examples" / "seed.toml")
+
+
+def test_the_seed_calls_no_kernel_signature_the_warm_up_lacks():
+    """(In a process of its own: this session's other tests call kernels other ways.) A kernel
+    called with a type the record lacks would be compiled again at its first call, silently."""
+    used = json.loads(subprocess.run([sys.executable, "-c", SEED_RUN], check=True, capture_output=True,
+                                     text=True, cwd=ROOT).stdout)
+    assert len(used) >= 15
+    lacking = {k: [s for s in sigs if s not in SIGNATURES.get(k, [])] for k, sigs in used.items()}
+    assert {k: v for k, v in lacking.items() if v} == {}, "run python -m crossview.cli._warmup --record"
+
+
+def test_every_recorded_signature_reads_back_as_numba_types():
+    ns = _warmup._types_namespace()
+    for key, texts in SIGNATURES.items():
+        sigs = _warmup._signatures(key, ns)
+        assert [repr(s) for s in sigs] == texts, key
+        assert _warmup._dispatcher(key).py_func.__name__ == key.split(":")[1]
+
+
+def test_warm_up_shares_the_work_and_says_so(monkeypatch, capsys):
+    cold = ["crossview.model._kernels:merge_core", "crossview.sections._tracing:trace_curves",
+            "crossview.model.pieces:_dp"]
+    monkeypatch.setattr(_warmup, "_indexed", lambda key: key not in cold)
+    started, compiled = [], []
+
+    class Child:
+        def __init__(self, cmd, **kw):
+            started.append(cmd[3:])
+
+        def wait(self):
+            return 0
+
+    monkeypatch.setattr(_warmup.subprocess, "Popen", Child)
+    monkeypatch.setattr(_warmup, "_compile", lambda keys: compiled.append(list(keys)))
+    monkeypatch.setattr(_warmup.os, "cpu_count", lambda: 2)
+    monkeypatch.setenv("CROSSVIEW_WARMUP", "1")
+    assert _warmup.ensure() >= 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("crossview: first run: compiling 3 numeric kernels on 2 cores") and "compiled in" in err[1]
+    # the two longest apart, each process a share; every cold kernel once
+    assert sorted(started[0] + compiled[0]) == sorted(cold)
+    assert {"crossview.sections._tracing:trace_curves", "crossview.model._kernels:merge_core"} - set(compiled[0]) != set()
+    monkeypatch.setenv("CROSSVIEW_WARMUP", "0")
+    started.clear()
+    assert _warmup.ensure() == 0.0 and started == []
+
+
+def test_a_warm_cache_starts_nothing(monkeypatch):
+    monkeypatch.setenv("CROSSVIEW_WARMUP", "1")
+    monkeypatch.setattr(_warmup, "_indexed", lambda key: True)
+    monkeypatch.setattr(_warmup.subprocess, "Popen", lambda *a, **k: pytest.fail("started a compile"))
+    assert _warmup.ensure() == 0.0
