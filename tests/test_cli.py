@@ -1,5 +1,6 @@
 """The crossview command: outputs, help, and one-line errors with exit status 2."""
 
+import json
 import subprocess
 import sys
 
@@ -103,3 +104,38 @@ def test_fuse_writes_pictures_mesh_and_report(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:  # argparse rejects an unknown choice with status 2
         main(["fuse", str(scene), "--planes", "z:-15:15:5", "-o", str(out), "--mesh", ".xyz"])
     assert err.value.code == 2
+
+
+def test_every_command_takes_json_and_quiet(scene_file, tmp_path, capsys):
+    """--json: one JSON object on standard output naming its format; -q: nothing on it."""
+    t = tmp_path
+    views = t / "v"
+    runs = [
+        ["simulate", str(scene_file), "-o", str(views)],
+        ["sections", str(views / "front.npz"), "--planes", "z:-20:20:10", "-o", str(t / "s.json")],
+        ["fuse", str(scene_file), "--planes", "z:-20:20:10", "-o", str(t / "f"), "--no-figures", "--open"],
+        ["new", str(t / "n.db"), "--planes", "z:-20:20:10"],
+        ["add", str(t / "n.db"), str(views / "front.npz"), str(views / "cam.npz")],
+        ["info", str(t / "n.db")],
+        ["gaps", str(t / "n.db")],
+        ["history", str(t / "n.db")],
+        ["history", str(t / "n.db"), "--restore", "1", "-o", str(t / "r.db")],
+        ["export", str(t / "n.db"), "--contours", str(t / "c.csv"), "--points", str(t / "p.xyz")],
+        ["show", str(t / "n.db"), "-o", str(t / "s.png"), "--size", "64x48"],
+        ["model", str(views / "front.npz"), "--planes", "z:-20:20:10", "-o", str(t / "m.db")],
+        ["import", str(views / "front.npz"), "-o", str(t / "i")],
+    ]
+    formats = set()
+    for args in runs:
+        capsys.readouterr()
+        assert main(args + ["--json"]) == 0, args
+        out = capsys.readouterr().out
+        data = json.loads(out)
+        assert out.count("\n") == 1 and data["format"].startswith("crossview-") and data["version"] >= 1, args
+        formats.add(data["format"])
+    assert len(formats) >= 11
+    fresh = {str(t / "r.db"): str(t / "r2.db"), str(t / "m.db"): str(t / "m2.db")}  # (databases are never replaced)
+    for args in runs:  # again, quiet
+        args = [str(t / "n2.db") if a == str(t / "n.db") and args[0] == "new" else fresh.get(a, a) for a in args]
+        assert main(args + ["-q"]) == 0, args
+        assert capsys.readouterr().out == "", args

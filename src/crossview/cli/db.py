@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import EXIT_INCOMPLETE, EXIT_USER, add_planes_options, command_parser, planes_of
+from . import EXIT_INCOMPLETE, EXIT_USER, add_planes_options, command_parser, planes_of, quiet_bar, say
 
 def _parser(sub, name, help, description, example):
     return command_parser(sub, name, help, description, "example:\n  " + example)
@@ -27,19 +27,16 @@ def register(sub) -> None:
                 "per view; a view already in the model is skipped.", "crossview add seed.db out/view1.npz out/view2.npz")
     p.add_argument("model", metavar="MODEL")
     p.add_argument("views", nargs="+", metavar="VIEW", help="range-image files (.npz), PLY range grids, .conf files")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or per-view lines")
     p.set_defaults(run=run_add)
 
     p = _parser(sub, "info", "summary of a model", "Print a model's views, planes, curves, gaps, completeness, "
                 "volume and size.", "crossview info seed.db --json")
     p.add_argument("model", metavar="MODEL")
-    p.add_argument("--json", action="store_true", help="one JSON object (docs/database.md)")
     p.set_defaults(run=run_info)
 
     p = _parser(sub, "gaps", "list a model's gaps", "List every gap: plane, end points, length, end reasons.",
                 "crossview gaps seed.db --json")
     p.add_argument("model", metavar="MODEL")
-    p.add_argument("--json", action="store_true")
     p.set_defaults(run=run_gaps)
 
     p = _parser(sub, "history", "list (or restore) the model after each view",
@@ -48,7 +45,6 @@ def register(sub) -> None:
     p.add_argument("model", metavar="MODEL")
     p.add_argument("--restore", type=int, metavar="N")
     p.add_argument("-o", "--output", metavar="FILE")
-    p.add_argument("--json", action="store_true")
     p.set_defaults(run=run_history)
 
     p = _parser(sub, "export", "export contours, mesh and points",
@@ -63,8 +59,6 @@ def register(sub) -> None:
     p.add_argument("--points", metavar="FILE", help="contour points: .ply, .xyz, .csv, .las, .laz")
     p.add_argument("--open", action="store_true",
                    help="mesh an incomplete model's seen surface (gaps as its boundaries; not watertight)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--json", action="store_true", help="one JSON object: what was written, what was not and why")
     p.set_defaults(run=run_export)
 
     p = _parser(sub, "show", "picture of a model",
@@ -85,7 +79,6 @@ def register(sub) -> None:
     p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEWS")
     add_planes_options(p)
     p.add_argument("-o", "--output", metavar="MODEL", required=True)
-    p.add_argument("-q", "--quiet", action="store_true")
     p.set_defaults(run=run_model)
 
 
@@ -99,25 +92,31 @@ def run_new(args) -> int:
     from ..database import ModelDatabase
 
     db = ModelDatabase.create(args.model, planes_of(args), store_ranges=not args.reference)
-    print(f"{args.model}: new model on {len(db.planes)} planes")
+    n = len(db.planes)
     db.close()
+    say(args, {"format": "crossview-new", "version": 1, "model": str(args.model), "planes": n,
+               "store_ranges": not args.reference}, f"{args.model}: new model on {n} planes")
     return 0
 
 
-def _add_all(db, items, quiet):
-    """items: (view, source path or None) pairs."""
+def _add_all(db, items, args) -> list[dict]:
+    """items: (view, source path or None) pairs; a record per view."""
     from tqdm import tqdm
 
-    bar = tqdm(items, desc="add", unit="view", disable=True if quiet else None, file=sys.stderr)  # (None: only on a terminal)
+    records = []
+    bar = tqdm(items, desc="add", unit="view", disable=quiet_bar(args), file=sys.stderr)
     for view, source in bar:
         t = time.perf_counter()
         s = db.add(view, source=source)
         dt = time.perf_counter() - t
-        if not quiet:
+        records.append({"view": view.name, "skipped": s.skipped, "seconds": round(dt, 4),
+                        "points": s.points_added, "gaps_closed": s.gaps_closed, "completeness": s.completeness})
+        if not (args.quiet or args.json):
             msg = (f"{view.name}: skipped (already in the model)" if s.skipped else
                    f"{view.name}: {dt * 1e3:.0f} ms, {s.points_added} curve points, {s.gaps_closed} gaps closed, "
                    f"completeness {100 * s.completeness:.1f}%")
             bar.write(msg, file=sys.stderr)
+    return records
 
 
 def run_add(args) -> int:
@@ -131,20 +130,19 @@ def run_add(args) -> int:
         for view, path in items:
             if view.units != units:
                 raise InputError(f"{path or view.name}: units {view.units!r} differ from the model's {units!r}")
-        _add_all(db, items, args.quiet)
+        records = _add_all(db, items, args)
+        info = db.info() if args.json else None
+    say(args, {"format": "crossview-add", "version": 1, "views": records, "model": info}, None)
     return 0
 
 
 def run_info(args) -> int:
     with _open(args.model, readonly=True) as db, db.snapshot():
         info = db.info()
-    if args.json:
-        print(json.dumps(info, allow_nan=False))
-    else:
-        vol = "incomplete" if info["volume"] is None else f"{info['volume']:.3f} {info['units']}^3"
-        print(f"{args.model}: {info['views']} views, {info['planes']} planes, {info['curves']} curves "
-              f"({info['closed_curves']} closed), {info['gaps']} gaps, completeness {100 * info['completeness']:.2f}%, "
-              f"volume {vol}, {info['bytes']} bytes")
+    vol = "incomplete" if info["volume"] is None else f"{info['volume']:.3f} {info['units']}^3"
+    say(args, info, f"{args.model}: {info['views']} views, {info['planes']} planes, {info['curves']} curves "
+                    f"({info['closed_curves']} closed), {info['gaps']} gaps, completeness "
+                    f"{100 * info['completeness']:.2f}%, volume {vol}, {info['bytes']} bytes")
     return 0
 
 
@@ -153,9 +151,8 @@ def run_gaps(args) -> int:
         gaps = db.model().gaps()
         units = db.units or ""
     if args.json:
-        print(json.dumps({"format": "crossview-gaps", "version": 1, "units": units,
-                          "gaps": [g.to_dict() for g in gaps]}))
-    else:
+        say(args, {"format": "crossview-gaps", "version": 1, "units": units, "gaps": [g.to_dict() for g in gaps]}, None)
+    elif not args.quiet:
         for g in gaps:
             print(f"plane {g.plane}: {g.length:.3f} {units} from {g.start.round(3).tolist()} to "
                   f"{g.end.round(3).tolist()} ({g.reasons[0]} .. {g.reasons[1]})")
@@ -174,12 +171,13 @@ def run_history(args) -> int:
 
             check_output(args.output, [args.model])
             db.truncated_copy(args.restore, args.output).close()
-            print(f"{args.output}: the model after view {args.restore} of {args.model}")
+            say(args, {"format": "crossview-restore", "version": 1, "model": str(args.output), "views": args.restore,
+                       "from": str(args.model)}, f"{args.output}: the model after view {args.restore} of {args.model}")
             return 0
         rows = db.history()
     if args.json:
-        print(json.dumps({"format": "crossview-history", "version": 1, "views": rows}))
-    else:
+        say(args, {"format": "crossview-history", "version": 1, "views": rows}, None)
+    elif not args.quiet:
         for r in rows:
             vol = "-" if r["volume"] is None else f"{r['volume']:.1f}"
             print(f"{r['seq']:4d} {r['view']:20s} completeness {100 * r['completeness']:6.2f}%  "
@@ -219,8 +217,7 @@ def run_export(args) -> int:
                      "seconds": round(time.perf_counter() - t0, 3)})
         if not (args.quiet or args.json):
             print(f"{path}: {kind}, {done[-1]['bytes']:,} bytes")
-    if args.json:
-        print(json.dumps({"format": "crossview-export", "version": 1, "written": done, "not_written": refused}))
+    say(args, {"format": "crossview-export", "version": 1, "written": done, "not_written": refused}, None)
     return status
 
 
@@ -239,6 +236,8 @@ def run_show(args) -> int:
     with _open(args.model, readonly=True) as db:
         picture = model_picture(db.model(), size=size, azimuth=args.azimuth, elevation=args.elevation)
     save_png(picture, args.output)
+    say(args, {"format": "crossview-show", "version": 1, "file": str(args.output), "size": list(size)},
+        f"{args.output}: {size[0]} x {size[1]} picture of {args.model}")
     return 0
 
 
@@ -265,8 +264,9 @@ def run_model(args) -> int:
         items.extend((v, Path(path) if str(path).endswith(".npz") else None) for v in views)
     db = ModelDatabase.create(args.output, planes)
     with db:
-        _add_all(db, items, args.quiet)
+        records = _add_all(db, items, args)
         info = db.info()
-    print(f"{args.output}: {info['views']} views, {info['closed_planes']}/{info['planes']} planes closed, "
-          f"completeness {100 * info['completeness']:.2f}%")
+    say(args, {"format": "crossview-add", "version": 1, "views": records, "model": info},
+        f"{args.output}: {info['views']} views, {info['closed_planes']}/{info['planes']} planes closed, "
+        f"completeness {100 * info['completeness']:.2f}%")
     return 0

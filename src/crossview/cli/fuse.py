@@ -12,7 +12,7 @@ EXAMPLE = """example:
       out/view1-intensity.png, out/model-after-view1.png, ..., out/model.stl and out/report.json"""
 
 from ..export.meshes import MESH_TYPES
-from . import add_planes_options, command_parser, planes_of
+from . import add_planes_options, command_parser, planes_of, quiet_bar, say
 
 
 def register(sub) -> None:
@@ -33,7 +33,6 @@ def register(sub) -> None:
     p.add_argument("--open", action="store_true",
                    help="when the model stays incomplete, write its seen surface as the mesh (not watertight)")
     p.add_argument("--no-figures", action="store_true", help="skip the pictures")
-    p.add_argument("-q", "--quiet", action="store_true", help="no per-view lines")
     p.set_defaults(run=run)
 
 
@@ -69,15 +68,19 @@ def _run(args, written) -> int:
     for path in ([out / "report.json", out / f"model{args.mesh}"]
                  + [out / f"{n}" for stem in stems for n in (f"{stem}-intensity.png", f"model-after-{stem}.png")]):
         check_output(path, inputs)  # no output over an input, before anything is written
+    from tqdm import tqdm
+
     per_view = []
-    for view, stem in zip(views, stems):
+    bar = tqdm(list(zip(views, stems)), desc="fuse", unit="view", disable=quiet_bar(args), file=sys.stderr)
+    for view, stem in bar:
+        bar.set_postfix_str(view.name)
         s = model.update(view)
         line = (f"{view.name}: {s.seconds_extract * 1e3:.0f} ms extract + {s.seconds_fuse * 1e3:.0f} ms fuse, "
                 f"{s.points_added} curve points, {s.gaps_closed} gaps closed, "
                 f"completeness {100 * s.completeness:.1f}%, {model.closed_planes}/{len(model)} planes closed"
                 + (" (already in the model: skipped)" if s.skipped else ""))
-        if not args.quiet:
-            print(line, file=sys.stderr)
+        if not (args.quiet or args.json):
+            bar.write(line, file=sys.stderr)
         per_view.append(view_record(view.name, s, model))
         if not args.no_figures:
             pictures = ((f"{stem}-intensity.png", intensity_image(view.ranges)),
@@ -102,6 +105,6 @@ def _run(args, written) -> int:
         summary += f", volume {model.volume:.1f} {model.units}^3"
         if "exact_volume" in report:
             summary += f" (exact {report['exact_volume']:.1f}, {100 * report['volume_error']:+.3f}%)"
-    print(summary + f" -> {out}/")
+    say(args, report, summary + f" -> {out}/")
     return 0
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-from . import command_parser
+from . import command_parser, say
 
 EXAMPLE = """example:
   crossview import ../shared/data/stanford-bunny/bun.conf -o bunny
@@ -41,5 +41,7 @@ def run(args) -> int:
     for v, path in zip(views, targets):
         if path.stem != v.name:
             print(f"crossview import: {v.name!r} written as {path.name}", file=sys.stderr)
-    print(f"{len(targets)} range images written to {out}/")
+    say(args, {"format": "crossview-import", "version": 1, "folder": str(out),
+               "views": [{"view": v.name, "file": str(p)} for v, p in zip(views, targets)]},
+        f"{len(targets)} range images written to {out}/")
     return 0

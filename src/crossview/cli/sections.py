@@ -6,7 +6,7 @@ import json
 import time
 from pathlib import Path
 
-from . import add_planes_options, command_parser, planes_of
+from . import add_planes_options, command_parser, planes_of, say
 
 EXAMPLE = """example:
   crossview simulate examples/seed.toml -o out
@@ -28,7 +28,6 @@ def register(sub) -> None:
                    help="steepest surface joined between neighbouring pixels (default: the device's, "
                         "85 for sensor models, 75 for measured grids)")
     p.add_argument("--median", type=int, default=1, metavar="N", help="median-filter ranges over N x N first")
-    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
     p.set_defaults(run=run)
 
 
@@ -54,9 +53,11 @@ def run(args) -> int:
     dt = time.perf_counter() - t0
     text = json.dumps(sections.to_dict())
     _atomic_write(Path(args.output), lambda fh: fh.write(text.encode()))
-    if not args.quiet:
-        curves = sections.curves
-        closed = sum(c.closed for c in curves)
-        print(f"{args.view}: {len(planes)} planes, {len(curves)} curves ({closed} closed), "
-              f"{sections.num_points} points in {dt * 1e3:.1f} ms -> {args.output}")
+    curves = sections.curves
+    closed = sum(c.closed for c in curves)
+    say(args, {"format": "crossview-sections-run", "version": 1, "view": str(args.view), "output": str(args.output),
+               "planes": len(planes), "curves": len(curves), "closed_curves": closed, "points": sections.num_points,
+               "seconds": round(dt, 4)},
+        f"{args.view}: {len(planes)} planes, {len(curves)} curves ({closed} closed), "
+        f"{sections.num_points} points in {dt * 1e3:.1f} ms -> {args.output}")
     return 0

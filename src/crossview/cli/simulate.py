@@ -6,7 +6,7 @@ import sys
 import time
 
 from ..errors import FileFormatError
-from . import command_parser
+from . import command_parser, quiet_bar, say
 
 EXAMPLE = """example:
   crossview simulate examples/seed.toml -o out --figures
@@ -28,7 +28,6 @@ def register(sub) -> None:
                    help="also write intensity (plain and equalized) and floating-horizon pictures")
     p.add_argument("--ply", action="store_true", help="also write each view as a PLY range grid")
     p.add_argument("--png16", action="store_true", help="also write each view's ranges as a 16-bit PNG")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(run=run)
 
 
@@ -57,7 +56,7 @@ def run(args) -> int:
                 check_output(out / n, [args.scene])
         blind = []
         bar = tqdm(list(zip(scene.sensors, stems)), desc="simulate", unit="view",
-                   disable=True if args.quiet else None, file=sys.stderr)  # (None: only on a terminal)
+                   disable=quiet_bar(args), file=sys.stderr)
         for sensor, stem in bar:
             bar.set_postfix_str(sensor.name)
             view = scene.scan_sensor(sensor)
@@ -78,7 +77,10 @@ def run(args) -> int:
     renamed = [(s.name, stem) for s, stem in zip(scene.sensors, stems) if s.name != stem]
     for name, stem in renamed:
         print(f"crossview simulate: sensor {name!r} written as {stem}.npz", file=sys.stderr)
-    if not args.quiet:
-        note = f" ({len(blind)} seeing nothing: {', '.join(blind)})" if blind else ""
-        print(f"{len(scene.sensors)} views of {args.scene} written to {out}/ in {time.perf_counter() - t0:.2f} s{note}")
+    note = f" ({len(blind)} seeing nothing: {', '.join(blind)})" if blind else ""
+    seconds = time.perf_counter() - t0
+    say(args, {"format": "crossview-simulate", "version": 1, "scene": str(args.scene), "folder": str(out),
+               "views": [{"sensor": s.name, "file": str(out / f"{stem}.npz"), "sees_nothing": s.name in blind}
+                         for s, stem in zip(scene.sensors, stems)], "seconds": round(seconds, 3)},
+        f"{len(scene.sensors)} views of {args.scene} written to {out}/ in {seconds:.2f} s{note}")
     return 0
