@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+from importlib import resources
 import random
 import shutil
 import signal
@@ -21,7 +22,7 @@ from crossview.cli.main import main
 from crossview.database import ModelDatabase
 from conftest import spherical_sensor
 
-SCHEMAS = Path(__file__).parent.parent / "docs" / "schemas"
+SCHEMAS = Path(str(resources.files("crossview") / "schemas"))  # (as installed: the wheel ships them)
 PLANES = cv.ParallelPlanes.from_range([0, 0, 1], -12.0, 12.0, 3.0)
 
 
@@ -92,9 +93,9 @@ import sys, time
 from crossview.database import ModelDatabase
 from crossview.rangeimage import load_view
 view = load_view(sys.argv[2])
-db = ModelDatabase.open(sys.argv[1])
 # warm the compiled kernels and time a whole add on a throwaway copy, so that the
-# parent can spread its kills over the real add
+# parent can spread its kills over the real add (copied before this process opens the model:
+# closing a copy's descriptor of the file would drop this process's SQLite locks on it)
 import shutil, tempfile, os
 for k in range(2):  # the first add warms up, the second is timed
     scratch = os.path.join(tempfile.mkdtemp(), "warm.db")
@@ -102,6 +103,7 @@ for k in range(2):  # the first add warms up, the second is timed
     t = time.perf_counter()
     ModelDatabase.open(scratch).add(view)
 print("READY", time.perf_counter() - t, flush=True)
+db = ModelDatabase.open(sys.argv[1])
 db.add(view)
 print("DONE", flush=True)
 """
@@ -415,3 +417,22 @@ def test_concurrent_adds_serialise_and_lose_nothing(tmp_path):
     with ModelDatabase.open(seq_path) as db:
         assert states_equal(got, db.model())
     assert got.num_points > 0 and len(got.views) == 4
+
+
+def test_a_model_file_is_compact_and_stands_alone(tmp_path, capsys):
+    """The seed's three 512 x 512 views in under 3 MB (compressed blobs, sections in plane
+    coordinates), and no write-ahead-log file beside it after any command."""
+    seed = Path(__file__).parent.parent / "examples" / "seed.toml"
+    path = tmp_path / "seed.db"
+    assert main(["model", str(seed), "--planes", "z:0.25:59.75:0.5", "-o", str(path), "-q"]) == 0
+    assert path.stat().st_size < 3_000_000
+    for args in (["info", str(path)], ["gaps", str(path), "--json"], ["history", str(path)],
+                 ["export", str(path), "--points", str(tmp_path / "p.ply")]):
+        assert main(args + ["-q"]) == 0
+        assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("seed.db")) == ["seed.db"], args
+    with ModelDatabase.open(path, readonly=True) as db:
+        d = db.sections_of(1)
+        view = db.stored_view(1)
+    sections = cv.extract_sections(view, db.planes)
+    assert np.array_equal(d["offsets"], sections.table.offsets)
+    assert np.abs(d["points"] - sections.table.points).max() < 1e-5  # (float32 plane coordinates, mm)

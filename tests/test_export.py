@@ -1,6 +1,7 @@
 """Files for other tools: each format read back by the library its users open it with."""
 
 import json
+from importlib import resources
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import trimesh
 import crossview as cv
 from crossview.cli.main import main
 
-SCHEMAS = Path(__file__).parent.parent / "docs" / "schemas"
+SCHEMAS = Path(str(resources.files("crossview") / "schemas"))  # (as installed: the wheel ships them)
 PLANES = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 2.0)
 
 

@@ -125,7 +125,7 @@ def test_failed_write_leaves_no_partial_file(noisy_view, tmp_path, monkeypatch):
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(np, "savez", boom)
+    monkeypatch.setattr(np, "savez_compressed", boom)
     with pytest.raises(OSError):
         noisy_view.save(p)
     assert p.read_bytes() == before

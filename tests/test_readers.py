@@ -278,7 +278,10 @@ def test_e57_with_several_scans_keeps_each_pose(view, tmp_path):
     assert b.name == "second" and np.allclose(a.pose.matrix, view.pose.matrix)
     assert np.allclose(b.pose.matrix, turned.matrix)
     ok = view.valid
-    assert np.allclose(b.points("model")[ok], second.points("model")[ok], atol=1e-6)
+    # a measured grid keeps its beam directions to float32 precision (6e-8 rad): points within
+    # a ten-millionth of their range
+    tol = 1e-7 * float(np.nanmax(view.ranges))
+    assert np.allclose(b.points("model")[ok], second.points("model")[ok], rtol=0, atol=tol)
 
 
 def _no_name(header, key):

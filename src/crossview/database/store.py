@@ -12,6 +12,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import sqlite3
 import time
 from pathlib import Path
@@ -78,8 +79,9 @@ _MIGRATIONS: dict[int, str] = {1: _FREESPACE}
 
 
 def _npz(arrays: dict) -> bytes:
+    """Arrays as a compressed .npz blob (the seed's database: 11.9 MB stored plain, 2.x MB so)."""
     buf = io.BytesIO()
-    np.savez(buf, **arrays)
+    np.savez_compressed(buf, **arrays)
     return buf.getvalue()
 
 
@@ -108,6 +110,7 @@ class ModelDatabase:
         except (KeyError, ValueError, InputError) as exc:
             raise FileFormatError(f"{self.path}: its plane family cannot be read ({exc})") from None
         self.units = meta.get("units") or None
+        self._readonly = False
         # (seq, model) of this connection's last add: the next add continues from it when no
         # other process has added since (no reload of the state and of every view's map)
         self._fused: tuple[int, CrossSectionModel] | None = None
@@ -158,13 +161,8 @@ class ModelDatabase:
         p = Path(path)
         if not p.is_file():
             raise FileFormatError(f"{p}: model database not found")
-        try:
-            with open(p, "rb") as fh:
-                head = fh.read(16)
-        except OSError as exc:
-            raise os_error(p, exc, "cannot read") from None
-        if head != b"SQLite format 3\x00":
-            raise FileFormatError(f"{p}: not a crossview model database (not an SQLite file)")
+        # (no header check by reading the file ourselves: closing any descriptor of it drops
+        # every POSIX lock this process holds on it, those of its other SQLite connections too)
         conn, rows = cls._connect(p, readonly)
         if rows.get("format") != FORMAT:
             conn.close()
@@ -179,7 +177,9 @@ class ModelDatabase:
                 for v in range(version, SCHEMA_VERSION):
                     conn.executescript(_MIGRATIONS[v])
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
-        return cls(p, conn)
+        db = cls(p, conn)
+        db._readonly = readonly
+        return db
 
     @staticmethod
     def _connect(p: Path, readonly: bool):
@@ -197,6 +197,8 @@ class ModelDatabase:
                 if conn is not None:
                     conn.close()
                 text = str(exc)
+                if "file is not a database" in text:
+                    raise FileFormatError(f"{p}: not a crossview model database (not an SQLite file)") from None
                 if isinstance(exc, sqlite3.OperationalError) and "no such table" not in text:
                     if i + 1 < len(tries):
                         continue
@@ -205,7 +207,24 @@ class ModelDatabase:
         raise AssertionError("unreachable")
 
     def close(self) -> None:
+        """Close the file. The last connection to close checkpoints the write-ahead log into it
+        and removes its -wal and -shm files, but SQLite does so only for a connection that may
+        write: after a read-only connection, one that may is opened and closed at once where the
+        files stay (still the last, it removes them; if another process has the file open, it
+        does nothing). Nothing is forced: a forced checkpoint would wait for readers."""
+        readonly = self._readonly
         self._conn.close()
+        wal = self.path.with_name(self.path.name + "-wal")
+        if readonly and wal.exists() and os.access(self.path, os.W_OK) and os.access(self.path.parent, os.W_OK):
+            try:
+                conn = sqlite3.connect(f"file:{quote(str(self.path.resolve()))}?mode=rw", uri=True, timeout=0.1)
+                try:
+                    conn.execute("PRAGMA query_only = 1")
+                    conn.execute("SELECT 1 FROM meta").fetchone()
+                finally:
+                    conn.close()
+            except sqlite3.Error:  # (busy or gone: the files stay for the next command)
+                pass
 
     def snapshot(self):
         """A context in which every read sees one state of the file (one read transaction),
@@ -290,7 +309,14 @@ class ModelDatabase:
         row = self._conn.execute("SELECT data FROM sections WHERE seq = ?", (int(seq),)).fetchone()
         if row is None:
             raise InputError(f"sections: no view number {seq} in {self.path}")
-        return _unnpz(row[0], f"{self.path}: the sections of view {seq}")
+        d = _unnpz(row[0], f"{self.path}: the sections of view {seq}")
+        if "points" not in d:  # (stored as plane coordinates; files before 2026-12-16 hold the 3-D points)
+            plane = np.repeat(d["plane"], np.diff(d["offsets"]))
+            q = d["points2d"].astype(np.float64)
+            d["points"] = np.empty((len(q), 3))
+            for k in np.unique(plane):
+                d["points"][plane == k] = self.planes[int(k)].to_3d(q[plane == k])
+        return d
 
     def stored_view(self, seq: int) -> RangeImage:
         """The range image of view ``seq``, from its stored bytes or its referenced file (hash checked)."""
@@ -421,7 +447,8 @@ def _view_bytes(view: RangeImage) -> bytes:
 
 def _sections_arrays(sections) -> dict:
     """A view's sections as stored: its curve table's offsets, plane, closed, ends (EndReason
-    codes) and modeling-frame points."""
+    codes) and plane coordinates (float32, as the model keeps its own; the modeling-frame
+    points follow from the planes)."""
     t = sections.table
     return {"offsets": t.offsets.astype(np.int64), "plane": t.plane.astype(np.int32), "closed": t.closed,
-            "ends": t.ends.astype(np.int8), "points": np.asarray(t.points, np.float64)}
+            "ends": t.ends.astype(np.int8), "points2d": np.asarray(t.points2d, np.float32)}

@@ -17,7 +17,7 @@ __all__ = ["CONTOUR_TYPES", "contours_document", "read_contours", "write_contour
 FORMAT, VERSION = "crossview-contours", 2
 
 #: extension -> what it is
-CONTOUR_TYPES = {".json": "crossview-contours JSON (docs/schemas/contours.schema.json)",
+CONTOUR_TYPES = {".json": "crossview-contours JSON (crossview/schemas/contours.schema.json)",
                  ".dxf": "DXF R2010, a layer per plane, 3-D polylines (ezdxf)",
                  ".svg": "a sheet of every plane's curves at one scale, gaps dashed",
                  ".csv": "a row per plane: height, area, perimeter, centroid, closed, gap length"}

@@ -124,23 +124,140 @@ class RangeImage:
         return (self.ranges * f).astype(np.float32)
 
     @classmethod
+    def from_depth(cls, depth, fx: float, fy: float, cx: float, cy: float, pose: Pose | None = None, *,
+                   depth_scale: float = 1.0, units: str = "mm", name: str = "depth") -> "RangeImage":
+        """A range image from a depth camera's z-depth array and its intrinsics, no file needed.
+
+        Parameters
+        ----------
+        depth : (H, W) array of numbers
+            Depth along the optical axis, ``depth_scale`` units per count (a 16-bit sensor's
+            counts, or float depths with the default scale 1); 0, negative or NaN = no return.
+        fx, fy, cx, cy : float, pixels
+            Pinhole intrinsics, OpenCV's convention: pixel (i, j) lies at (u, v) = (j, i), x
+            right, y down, z forward.
+        pose : Pose, optional
+            Camera frame to modeling frame (``X = R x + t``); default identity.
+        depth_scale : float, optional
+            Units per count.
+        units : str, optional
+        name : str, optional
+
+        Returns
+        -------
+        RangeImage
+            On a :class:`~crossview.sensors.PinholeDevice`; ranges along each beam, float32.
+
+        Examples
+        --------
+        >>> import numpy as np, crossview as cv
+        >>> v = cv.RangeImage.from_depth(np.full((4, 6), 500.0), fx=300, fy=300, cx=2.5, cy=1.5)
+        >>> v.ranges.shape, float(v.depth()[1, 2])
+        ((4, 6), 500.0)
+        """
+        d = np.asarray(depth)
+        if d.ndim != 2 or d.dtype.kind not in "uif":
+            raise InputError(f"depth: expected an (H, W) array of numbers, got {d.dtype} {d.shape}")
+        scale = float(depth_scale)
+        if not (math.isfinite(scale) and scale > 0):
+            raise InputError(f"depth_scale: must be a positive number, got {depth_scale!r}")
+        z = d.astype(np.float64) * scale
+        z[~(z > 0)] = np.nan
+        device = PinholeDevice(d.shape[0], d.shape[1], fx, fy, cx, cy)
+        ranges = (z / device.depth_factor()).astype(np.float32)
+        return cls(ranges, device, Pose.identity() if pose is None else pose, units=units, name=name)
+
+    @classmethod
     def from_points(cls, points, pose: Pose, units: str = "mm", name: str = "view", viewpoint=None,
                     **kw) -> "RangeImage":
-        """A range image from an organized (H, W, 3) grid of scanner-frame points (NaN = no point).
+        """A range image from an organized (H, W, 3) grid of scanner-frame points (NaN = no point):
+        another tool's structured scan, a depth camera's vertex map, a laser scanner's grid.
 
+        Parameters
+        ----------
+        points : (H, W, 3) float, ``units``, scanner frame
+            NaN (or all zero, as some tools write) = no point.
+        pose : Pose
+            Scanner frame to modeling frame.
+        units, name : str, optional
+        viewpoint : (3,) float, optional
+            Where the beams start, in the scanner frame (default its origin).
+        **kw
+            ``noise``, ``max_range``, ``object_ids``, ``incidence``, ``object_names``, as
+            :class:`RangeImage` takes them.
+
+        Notes
+        -----
         The device is a :class:`~crossview.sensors.GridDevice`: each pixel's beam is the
         direction from the ``viewpoint`` (default: the frame's origin) to its point, and its
         range the distance between them. A viewpoint other than the origin (for a scanner
         whose frame is not centred on it) moves the device origin there; the returned pose
         accounts for it, so modeling-frame points are unchanged.
         """
-        p = np.asarray(points, dtype=np.float64)
+        p = np.array(points, dtype=np.float64)
+        if p.ndim == 3 and p.shape[-1] == 3:
+            p[np.all(p == 0, axis=-1)] = np.nan  # (Open3D's and others' "no point")
         if viewpoint is not None:
             o = np.asarray(viewpoint, dtype=np.float64).reshape(3)
             p = p - o
             pose = pose.compose(Pose(np.eye(3), o))
         device, ranges = GridDevice.from_points(p)
         return cls(ranges, device, pose, units=units, name=name, **kw)
+
+    @classmethod
+    def from_open3d(cls, image, intrinsic=None, extrinsic=None, *, depth_scale: float = 1000.0,
+                    units: str = "m", name: str = "open3d") -> "RangeImage":
+        """A range image from Open3D data, without a file (Open3D stays optional).
+
+        Parameters
+        ----------
+        image : open3d.geometry.Image or open3d.t.geometry.Image
+            A depth image (one channel: counts, ``depth_scale`` per metre as Open3D counts them,
+            or float metres with ``depth_scale=1``), with ``intrinsic``; or an organized point
+            cloud's vertex map (three channels, metres, camera frame, as
+            ``open3d.t.geometry.PointCloud.create_vertex_map`` or a depth image's
+            ``create_vertex_map`` give it; zeros = no point).
+        intrinsic : open3d.camera.PinholeCameraIntrinsic or (3, 3) array, optional
+            The camera matrix (needed for a depth image).
+        extrinsic : (4, 4) array, optional
+            Open3D's extrinsic: world to camera. Default identity.
+        depth_scale : float, optional
+            Counts per metre (Open3D's meaning: 1000 for millimetre counts).
+        units : str, optional
+            Length unit of the result: "m" (Open3D's), or "mm" to scale to millimetres.
+
+        Returns
+        -------
+        RangeImage
+            A depth image on a :class:`~crossview.sensors.PinholeDevice`, a vertex map on a
+            :class:`~crossview.sensors.GridDevice`; the pose is the extrinsic's inverse.
+        """
+        factor = {"m": 1.0, "mm": 1000.0}.get(units)
+        if factor is None:
+            raise InputError(f"units: {units!r}; from_open3d gives 'm' (Open3D's) or 'mm'")
+        if hasattr(image, "as_tensor"):  # open3d.t.geometry.Image
+            image = image.as_tensor().numpy()
+        a = np.asarray(image)
+        if a.ndim == 3 and a.shape[-1] == 1:
+            a = a[..., 0]
+        E = np.eye(4) if extrinsic is None else np.asarray(extrinsic, dtype=np.float64)
+        if E.shape != (4, 4):
+            raise InputError(f"extrinsic: expected a 4 x 4 matrix (world to camera), got shape {E.shape}")
+        R = E[:3, :3].T
+        pose = Pose(R, -R @ E[:3, 3] * factor)
+        if a.ndim == 3 and a.shape[-1] == 3:
+            return cls.from_points(a.astype(np.float64) * factor, pose, units=units, name=name)
+        if a.ndim != 2:
+            raise InputError(f"image: expected a depth image (H, W) or a vertex map (H, W, 3), got shape {a.shape}")
+        if intrinsic is None:
+            raise InputError("intrinsic: a depth image needs the camera's intrinsics")
+        K = np.asarray(getattr(intrinsic, "intrinsic_matrix", intrinsic), dtype=np.float64)
+        if K.shape != (3, 3):
+            raise InputError(f"intrinsic: expected a 3 x 3 camera matrix, got shape {K.shape}")
+        if not (math.isfinite(float(depth_scale)) and depth_scale > 0):
+            raise InputError(f"depth_scale: must be a positive number of counts per metre, got {depth_scale!r}")
+        return cls.from_depth(a, K[0, 0], K[1, 1], K[0, 2], K[1, 2], pose, depth_scale=factor / float(depth_scale),
+                              units=units, name=name)
 
     def with_ranges(self, ranges) -> "RangeImage":
         """A copy with other ranges (same device, pose and metadata)."""

@@ -1,6 +1,6 @@
 """Range-image files: the crossview .npz format, PLY range grids, 16-bit PNG.
 
-The crossview range-image file is a plain ``numpy.savez`` archive, readable
+The crossview range-image file is a ``numpy.savez_compressed`` archive, readable
 with numpy alone::
 
     f = numpy.load("view1.npz")
@@ -57,15 +57,15 @@ def view_arrays(view: "RangeImage") -> dict:
         arrays["object_ids"] = view.object_ids
     if view.incidence is not None:
         arrays["incidence"] = view.incidence
-    if view.device.type == "grid":
-        arrays["directions"] = view.device.directions()
+    if view.device.type == "grid":  # (float32: the device keeps its directions to float32 precision)
+        arrays["directions"] = view.device.directions().astype(np.float32)
     return arrays
 
 
 def write_npz(view: "RangeImage", path) -> None:
     """Save ``view`` losslessly to ``path`` (a crossview .npz range-image file), whole or not at all."""
     arrays = view_arrays(view)
-    _atomic_write(Path(path), lambda fh: np.savez(fh, **arrays))
+    _atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
 
 
 def _head(source, n: int) -> bytes:

@@ -272,8 +272,9 @@ class GridDevice(DeviceModel):
     Parameters
     ----------
     directions : (H, W, 3) float, device frame
-        Unit direction of each pixel's beam (normalised here); NaN where the
-        scanner gave no point, so no direction is known.
+        Unit direction of each pixel's beam (normalised here, then kept to float32
+        precision, 6e-8 rad, as range-image files store them); NaN where the scanner
+        gave no point, so no direction is known.
 
     Notes
     -----
@@ -294,8 +295,10 @@ class GridDevice(DeviceModel):
             raise InputError(f"directions: expected an (H, W, 3) array, got shape {d.shape}")
         with np.errstate(invalid="ignore", divide="ignore"):
             norm = np.linalg.norm(d, axis=-1, keepdims=True)
-            # Unit vectors stay bit for bit (so that files round-trip); others are normalised.
-            d = np.where(np.abs(norm - 1.0) <= 4e-16, d, d / norm)
+            # Unit vectors to float32 precision stay as they are (a file's float32 directions
+            # read back bit for bit); others are normalised. Then to float32 precision: 6e-8 rad,
+            # a tenth of a micrometre at a metre, and half the bytes in a file.
+            d = np.where(np.abs(norm - 1.0) <= 3e-7, d, d / norm).astype(np.float32).astype(np.float64)
         d[~np.isfinite(d).all(axis=-1)] = np.nan
         d.setflags(write=False)
         self._d = d

@@ -9,7 +9,6 @@ import numpy as np
 
 from ...errors import FileFormatError, InputError
 from ...geometry import Pose
-from ...sensors.devices import PinholeDevice
 from ..image import RangeImage
 
 __all__ = ["read_depth"]
@@ -60,19 +59,16 @@ def read_depth(path, camera=None) -> RangeImage:
     for k in ("fx", "fy", "cx", "cy"):
         if k not in camera:
             raise InputError(f"camera.{k}: missing")
-    depth = _read_image(p).astype(np.float64)
+    depth = _read_image(p)
     if depth.ndim != 2:
         raise FileFormatError(f"{p}: expected a single-channel depth image, got shape {depth.shape}")
-    scale = float(camera.get("depth_scale", 1.0))
-    if not scale > 0:
+    scale = camera.get("depth_scale", 1.0)
+    if not isinstance(scale, (int, float)) or not scale > 0:
         raise InputError(f"camera.depth_scale: must be positive, got {scale!r}")
-    depth = depth * scale
-    depth[~(depth > 0)] = np.nan
-    H, W = depth.shape
-    device = PinholeDevice(H, W, camera["fx"], camera["fy"], camera["cx"], camera["cy"])
     pose = Pose.from_dict(camera["pose"]) if "pose" in camera else Pose.identity()
-    ranges = (depth / device.depth_factor()).astype(np.float32)
-    return RangeImage(ranges, device, pose, units=camera.get("units", "mm"), name=camera.get("name", p.stem))
+    return RangeImage.from_depth(depth, camera["fx"], camera["fy"], camera["cx"], camera["cy"], pose,
+                                 depth_scale=float(scale), units=camera.get("units", "mm"),
+                                 name=camera.get("name", p.stem))
 
 
 def _read_image(p: Path) -> np.ndarray:
