@@ -56,8 +56,12 @@ def test_simulate_writes_views_and_figures(scene_file, tmp_path, capsys):
     v = cv.load_view(out / "front.npz")
     again = cv.load_scene(scene_file).scan()[0]
     assert v == again
+    # the intensity picture with a colour bar: the image enlarged by a whole factor, a bar beside it
     img = np.asarray(Image.open(out / "front-intensity.png"))
-    assert img.shape == (40, 50, 3)
+    zoom = int(np.ceil(320 / 50))
+    plain = np.repeat(np.repeat(cv.intensity_image(v.ranges), zoom, 0), zoom, 1)
+    assert img.shape[1] > plain.shape[1] + 60
+    assert np.array_equal(img[22:22 + 40 * zoom, 8:8 + 50 * zoom], plain)
 
 
 @pytest.mark.parametrize("args,message", [
@@ -122,6 +126,7 @@ def test_every_command_takes_json_and_quiet(scene_file, tmp_path, capsys):
         ["history", str(t / "n.db"), "--restore", "1", "-o", str(t / "r.db")],
         ["export", str(t / "n.db"), "--contours", str(t / "c.csv"), "--points", str(t / "p.xyz")],
         ["show", str(t / "n.db"), "-o", str(t / "s.png"), "--size", "64x48"],
+        ["show", str(t / "n.db"), "-o", str(t / "p.png"), "--plane", "2", "--size", "300x200"],
         ["model", str(views / "front.npz"), "--planes", "z:-20:20:10", "-o", str(t / "m.db")],
         ["import", str(views / "front.npz"), "-o", str(t / "i")],
     ]

@@ -103,3 +103,54 @@ def test_model_picture_views_differ_and_planes_stay_level(partial_model):
     bands = np.split(rows, np.flatnonzero(np.diff(rows) > 2) + 1)
     assert len(bands) == len(partial_model)
     assert max(len(b) for b in bands) <= 4
+
+
+def _red(img):
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (r > 180) & (g < 90) & (b < 90)
+
+
+def _blue(img):
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return (b > 120) & (r < 110) & (b - r > 60)
+
+
+def test_plane_picture_shows_the_plane_in_its_frame(seed_scene, partial_model):
+    from crossview.display import plane_picture
+
+    k = next(k for k in range(len(partial_model)) if partial_model.gaps(k))
+    img = plane_picture(partial_model, k, size=(500, 400))
+    assert img.shape == (400, 500, 3)
+    assert _red(img).sum() > 100  # the gap and its label
+    # a complete model's plane: a closed loop, drawn blue, round (one scale for u and v)
+    model = cv.CrossSectionModel(cv.parse_planes("z:45:55:10"))
+    for s in seed_scene.sensors:
+        model.update(seed_scene.scan_sensor(s))
+    disc = plane_picture(model, 0, size=(500, 400))
+    ys, xs = np.nonzero(_blue(disc))
+    assert len(xs) > 200 and not _red(disc).any()
+    assert abs(np.ptp(xs) - np.ptp(ys)) <= 3  # the cone's section is a circle
+    with pytest.raises(cv.InputError, match="plane: expected an index in 0..1"):
+        plane_picture(model, 2)
+
+
+def test_intensity_figure_has_a_colour_bar(seed_scene):
+    from crossview.display import intensity_figure
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[0])
+    fig = intensity_figure(view)
+    h, w = view.ranges.shape
+    zoom = int(np.ceil(320 / w))
+    assert np.array_equal(fig[22:22 + h * zoom, 8:8 + w * zoom], np.repeat(np.repeat(
+        cv.intensity_image(view.ranges), zoom, 0), zoom, 1))
+    bar = fig[24:22 + min(h * zoom, fig.shape[0] - 62) - 2, 8 + w * zoom + 10 + 7, 0].astype(int)
+    assert bar[0] > 240 and bar[-1] < 60 and np.all(np.diff(bar) <= 0)  # near (bright) at the top
+
+
+def test_model_picture_title():
+    model = cv.CrossSectionModel(cv.parse_planes("z:5:55:10"))
+    plain = cv.display.model_picture(model, size=(300, 200))
+    titled = cv.display.model_picture(model, size=(300, 200), title="seed.db")
+    diff = np.abs(plain.astype(int) - titled.astype(int)).sum(axis=2) > 0
+    ys, xs = np.nonzero(diff)
+    assert len(ys) > 20 and ys.max() < 30 and xs.min() > 150  # top right

@@ -62,8 +62,9 @@ def register(sub) -> None:
     p.set_defaults(run=run_export)
 
     p = _parser(sub, "show", "picture of a model",
-                "Draw the model's curves in 3-D (orthographic), gaps dashed in red, with the modeling axes "
-                "and a scale bar in the model's units. The plane family's normal points up.",
+                "Draw the model's curves in 3-D (orthographic), gaps dashed in red, with the modeling axes, "
+                "a scale bar in the model's units, a legend and the file's name; the plane family's normal "
+                "points up. With --plane K, plane K alone in its own (u, v) frame, each gap labelled.",
                 "crossview show seed.db -o seed.png --azimuth 30 --elevation 10")
     p.add_argument("model", metavar="MODEL")
     p.add_argument("-o", "--output", metavar="FILE.png", required=True)
@@ -72,6 +73,8 @@ def register(sub) -> None:
     p.add_argument("--elevation", type=float, default=25.0, metavar="DEG",
                    help="viewing direction raised above the planes (default 25; 90 looks along the normal)")
     p.add_argument("--size", default="800x600", metavar="WxH", help="picture size in pixels (default 800x600)")
+    p.add_argument("--plane", type=int, metavar="K",
+                   help="draw plane K alone in its (u, v) frame, gaps marked with their lengths and end reasons")
     p.set_defaults(run=run_show)
 
     p = _parser(sub, "model", "new + add in one go", "Create a model database and add views to it; a scene file "
@@ -222,7 +225,7 @@ def run_export(args) -> int:
 
 
 def run_show(args) -> int:
-    from ..display import model_picture, save_png
+    from ..display import model_picture, plane_picture, save_png
 
     from .._files import check_output
     from ..errors import InputError
@@ -233,8 +236,15 @@ def run_show(args) -> int:
         v = getattr(args, name)
         if not math.isfinite(v):
             raise InputError(f"--{name}: expected a finite angle in degrees, got {v!r}")
+    name = Path(args.model).name
     with _open(args.model, readonly=True) as db:
-        picture = model_picture(db.model(), size=size, azimuth=args.azimuth, elevation=args.elevation)
+        model = db.model()
+    if args.plane is not None:
+        if not -len(model) <= args.plane < len(model):
+            raise InputError(f"--plane: expected a plane index in 0..{len(model) - 1}, got {args.plane}")
+        picture = plane_picture(model, args.plane, size=size, title=name)
+    else:
+        picture = model_picture(model, size=size, azimuth=args.azimuth, elevation=args.elevation, title=name)
     save_png(picture, args.output)
     say(args, {"format": "crossview-show", "version": 1, "file": str(args.output), "size": list(size)},
         f"{args.output}: {size[0]} x {size[1]} picture of {args.model}")

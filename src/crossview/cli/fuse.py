@@ -44,7 +44,7 @@ def run(args) -> int:
 
 
 def _run(args, written) -> int:
-    from ..display import intensity_image, model_picture, save_png
+    from ..display import intensity_figure, model_picture, save_png
     from ..model import CrossSectionModel
     from ..model.report import fuse_report, view_record
     from ..scene import load_views, volume_between
@@ -83,8 +83,8 @@ def _run(args, written) -> int:
             bar.write(line, file=sys.stderr)
         per_view.append(view_record(view.name, s, model))
         if not args.no_figures:
-            pictures = ((f"{stem}-intensity.png", intensity_image(view.ranges)),
-                        (f"model-after-{stem}.png", model_picture(model, bounds=frame)))
+            pictures = ((f"{stem}-intensity.png", intensity_figure(view)),
+                        (f"model-after-{stem}.png", model_picture(model, bounds=frame, title=f"after {view.name}")))
             for name, pic in pictures:
                 written.write(out / name, lambda path, pic=pic: save_png(pic, path))
     mesh = mesh_s = path = None

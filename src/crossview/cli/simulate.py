@@ -36,7 +36,7 @@ def run(args) -> int:
     from tqdm import tqdm
 
     from .._files import Outputs, check_output, unique_names
-    from ..display import floating_horizon, intensity_image, save_png
+    from ..display import floating_horizon, intensity_figure, save_png
     from ..scene import load_scene
 
     t0 = time.perf_counter()
@@ -70,8 +70,9 @@ def run(args) -> int:
             if args.png16:
                 written.write(out / f"{stem}-range16.png", view.to_png)
             if args.figures:
-                for name, picture in ((f"{stem}-intensity.png", intensity_image(view.ranges)),
-                                      (f"{stem}-intensity-eq.png", intensity_image(view.ranges, equalize=True)),
+                for name, picture in ((f"{stem}-intensity.png", intensity_figure(view)),
+                                      (f"{stem}-intensity-eq.png", intensity_figure(
+                                          view, equalize=True, title=f"{view.name}: histogram-equalized")),
                                       (f"{stem}-horizon.png", floating_horizon(view.ranges))):
                     written.write(out / name, lambda path, picture=picture: save_png(picture, path))
     renamed = [(s.name, stem) for s, stem in zip(scene.sensors, stems) if s.name != stem]

@@ -1,10 +1,12 @@
 """Displays: intensity pictures and floating-horizon renderings of range images."""
 
 from .horizon import floating_horizon
-from .intensity import NO_RETURN_COLOUR, intensity_image
+from .intensity import NO_RETURN_COLOUR, intensity_figure, intensity_image
 from .model_view import model_picture, view_axes
+from .plane_view import plane_picture
 
-__all__ = ["floating_horizon", "intensity_image", "model_picture", "view_axes", "NO_RETURN_COLOUR", "save_png"]
+__all__ = ["floating_horizon", "intensity_image", "intensity_figure", "model_picture", "plane_picture", "view_axes",
+           "NO_RETURN_COLOUR", "save_png"]
 
 
 def save_png(array, path) -> None:

@@ -51,3 +51,62 @@ def intensity_image(ranges, equalize: bool = False, no_return=NO_RETURN_COLOUR) 
     grey = np.round(40 + 215 * np.clip(level, 0, 1)).astype(np.uint8)
     out[valid] = grey[:, None]
     return out
+
+
+def intensity_figure(view, equalize: bool = False, title: str | None = None) -> np.ndarray:
+    """:func:`intensity_image` of a range image with a colour bar of its ranges and a title.
+
+    Parameters
+    ----------
+    view : RangeImage
+    equalize : bool
+        As :func:`intensity_image`; the bar's ticks then follow the equalized mapping.
+    title : str, optional
+        Default: the view's name and size.
+
+    Returns
+    -------
+    (H', W', 3) uint8
+        The picture at one pixel per range-image pixel (at least 320 pixels wide: smaller
+        images are enlarged by whole steps), a bar at the right from near (top, bright) to
+        far with ranges in the view's units, the no-return colour in a box below it.
+    """
+    from PIL import Image, ImageDraw, ImageFont
+
+    from ._draw import INK
+
+    r = np.asarray(view.ranges, np.float64)
+    pic = intensity_image(r, equalize=equalize)
+    zoom = max(1, int(np.ceil(320 / pic.shape[1])))
+    pic = np.repeat(np.repeat(pic, zoom, axis=0), zoom, axis=1)
+    h, w = pic.shape[:2]
+    pad_top, bar_w, side = 22, 14, 90
+    H, W = max(h + pad_top + 8, 200), w + side + 16
+    img = Image.new("RGB", (W, H), (255, 255, 255))
+    img.paste(Image.fromarray(pic), (8, pad_top))
+    draw = ImageDraw.Draw(img)
+    font = ImageFont.load_default(size=11)
+    units = getattr(view, "units", "") or ""
+    name = title if title is not None else f"{view.name}: {r.shape[0]} x {r.shape[1]} pixels, near is bright"
+    draw.text((8, 4), name, fill=INK, font=font)
+    valid = np.isfinite(r)
+    x0 = w + 18
+    top, bottom = pad_top, pad_top + min(h, H - pad_top - 40)
+    if valid.any():
+        lo, hi = float(r[valid].min()), float(r[valid].max())
+        # the bar: row t (0 at the top) is the grey of the range at t of the way from the nearest
+        # to the farthest return, by value (linear) or by rank (equalized): 255 down to 40
+        t = np.linspace(0, 1, bottom - top)
+        grey = np.round(40 + 215 * (1 - t)).astype(np.uint8)
+        for i, g in enumerate(grey):
+            draw.line([(x0, top + i), (x0 + bar_w, top + i)], fill=(int(g),) * 3)
+        draw.rectangle([x0, top, x0 + bar_w, bottom], outline=INK)
+        for frac in (0.0, 0.25, 0.5, 0.75, 1.0):
+            y = top + frac * (bottom - top)
+            value = float(np.quantile(r[valid], frac)) if equalize else lo + frac * (hi - lo)
+            draw.line([(x0 + bar_w, y), (x0 + bar_w + 3, y)], fill=INK)
+            draw.text((x0 + bar_w + 5, y - 6), f"{value:.4g}", fill=INK, font=font)
+        draw.text((x0, bottom + 4), f"range ({units})" if units else "range", fill=INK, font=font)
+    draw.rectangle([x0, bottom + 20, x0 + bar_w, bottom + 30], fill=NO_RETURN_COLOUR, outline=INK)
+    draw.text((x0 + bar_w + 5, bottom + 19), "no return", fill=INK, font=font)
+    return np.asarray(img)

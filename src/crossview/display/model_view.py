@@ -7,15 +7,13 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ._draw import GAP, INK, SUPER, dashed, scale_bar
 
 __all__ = ["model_picture", "view_axes"]
 
 _CLOSED = (30, 60, 160)
 _OPEN = (20, 20, 20)
-_GAP = (220, 30, 30)
-_INK = (90, 90, 90)
-#: Pictures are drawn this many times larger and shrunk (antialiased lines and text).
-_SUPER = 2
+_GAP, _INK, _SUPER = GAP, INK, SUPER
 
 
 def view_axes(up, azimuth: float, elevation: float):
@@ -57,14 +55,8 @@ def _family_up(planes) -> np.ndarray:
     return np.array([0.0, 0.0, 1.0])
 
 
-def _nice(x: float) -> float:
-    """The largest 1, 2 or 5 times a power of ten not above x."""
-    p = 10.0 ** math.floor(math.log10(x))
-    return max(m * p for m in (1.0, 2.0, 5.0) if m * p <= x * (1 + 1e-9))
-
-
 def model_picture(model, size=(800, 600), azimuth: float = -60.0, elevation: float = 25.0,
-                  bounds=None, up=None, annotate: bool = True) -> np.ndarray:
+                  bounds=None, up=None, annotate: bool = True, title: str = "") -> np.ndarray:
     """RGB picture of every plane's curves, seen orthographically; gaps dashed in red.
 
     Parameters
@@ -82,6 +74,8 @@ def model_picture(model, size=(800, 600), azimuth: float = -60.0, elevation: flo
         family's axis, a guide curve's overall direction), so planes appear level.
     annotate : bool
         Draw the modeling axes, a scale bar in the model's units, and a legend.
+    title : str, optional
+        Drawn at the top right (a model file's name, the view after which it is drawn).
 
     Returns
     -------
@@ -118,7 +112,7 @@ def model_picture(model, size=(800, 600), azimuth: float = -60.0, elevation: flo
 
         for g in model.gaps():
             p, q = screen(np.array([g.start, g.end]))
-            _dashed(draw, p, q, _GAP, width=S, dash=5 * S)
+            dashed(draw, p, q, _GAP, width=2 * S, dash=5 * S)
             for x, y in (p, q):
                 draw.ellipse([x - 1.5 * S, y - 1.5 * S, x + 1.5 * S, y + 1.5 * S], fill=_GAP)
         for closed in (False, True):  # loops last: the finished model on top
@@ -131,37 +125,14 @@ def model_picture(model, size=(800, 600), azimuth: float = -60.0, elevation: flo
                         q = np.vstack([q, q[:1]])
                     draw.line([tuple(p) for p in q], fill=_CLOSED if c.closed else _OPEN, width=S)
         if annotate:
-            _scale_bar(draw, font, scale, W * S, H * S, model.units or "", S)
+            scale_bar(draw, font, scale, W * S, H * S, model.units or "", S)
             _axes(draw, font, right, screen_up, H * S, S)
     if annotate:
         _legend(draw, font, model, S)
+        if title:
+            w = draw.textlength(title, font=font)
+            draw.text((W * S - w - 10 * S, 8 * S), title, fill=_INK, font=font)
     return np.asarray(img.resize((W, H), Image.LANCZOS))
-
-
-def _dashed(draw, p, q, colour, width, dash):
-    d = np.asarray(q, float) - np.asarray(p, float)
-    L = float(np.hypot(*d))
-    if L == 0:
-        return
-    n = max(int(L // dash), 1)
-    for i in range(0, n, 2):
-        a = np.asarray(p) + d * (i / n)
-        b = np.asarray(p) + d * (min(i + 1, n) / n)
-        draw.line([tuple(a), tuple(b)], fill=colour, width=width)
-
-
-def _scale_bar(draw, font, scale, W, H, units, S):
-    """A bar of a round length, about a fifth of the picture wide, bottom right."""
-    length = _nice(0.2 * W / scale)
-    px = length * scale
-    x1, y = W - 16 * S, H - 18 * S
-    x0 = x1 - px
-    draw.line([(x0, y), (x1, y)], fill=_INK, width=2 * S)
-    for x in (x0, x1):
-        draw.line([(x, y - 4 * S), (x, y + 4 * S)], fill=_INK, width=S)
-    label = f"{length:g} {units}".strip()
-    w = draw.textlength(label, font=font)
-    draw.text(((x0 + x1) / 2 - w / 2, y - 17 * S), label, fill=_INK, font=font)
 
 
 def _axes(draw, font, right, screen_up, H, S):
@@ -179,10 +150,10 @@ def _axes(draw, font, right, screen_up, H, S):
 
 def _legend(draw, font, model, S):
     x, y = 10 * S, 8 * S
-    for colour, label, dashed in ((_CLOSED, "closed loop", False), (_OPEN, "open piece", False),
+    for colour, label, is_gap in ((_CLOSED, "closed loop", False), (_OPEN, "open piece", False),
                                   (_GAP, "gap (not seen yet)", True)):
-        if dashed:
-            _dashed(draw, (x, y + 6 * S), (x + 22 * S, y + 6 * S), colour, S, 4 * S)
+        if is_gap:
+            dashed(draw, (x, y + 6 * S), (x + 22 * S, y + 6 * S), colour, 2 * S, 4 * S)
         else:
             draw.line([(x, y + 6 * S), (x + 22 * S, y + 6 * S)], fill=colour, width=S)
         draw.text((x + 28 * S, y), label, fill=_INK, font=font)
