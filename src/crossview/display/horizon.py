@@ -40,6 +40,13 @@ def floating_horizon(ranges, step: int | None = None, height: float = 0.25, shea
     -------
     (rows, cols) uint8
         Black lines (0) on white (255).
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> pic = cv.floating_horizon(np.full((20, 30), 100.0))
+    >>> pic.dtype, pic.ndim
+    (dtype('uint8'), 2)
     """
     r = np.asarray(ranges, dtype=np.float64)
     if r.ndim != 2 or r.shape[0] < 2 or r.shape[1] < 2:

@@ -30,6 +30,13 @@ def intensity_image(ranges, equalize: bool = False, no_return=NO_RETURN_COLOUR) 
     (H, W, 3) uint8
         Returns map to grey levels 40..255 (the nearest return is 255, the
         farthest 40), so no return can be told from far.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> pic = cv.intensity_image(np.array([[100.0, 200.0, np.nan]]))
+    >>> pic[0, :, 0].tolist()  # near bright, far dark, no return in its own colour
+    [255, 40, 20]
     """
     r = np.asarray(ranges, dtype=np.float64)
     if r.ndim != 2:

@@ -35,6 +35,14 @@ def contours_document(model) -> dict:
         ``complete``, ``completeness``, ``curves`` (``closed``, ``ends``: the two end reasons of
         an open curve, ``points``: modeling-frame points) and ``gaps`` (``start``, ``end``,
         ``length``, ``reasons``). Lengths in the model's units.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:0:10:5"))
+    >>> doc = cv.contours_document(model)
+    >>> doc["format"], doc["version"], len(doc["planes"]), doc["planes"][0]["u"]
+    ('crossview-contours', 2, 3, [1.0, 0.0, 0.0])
     """
     gaps = {}
     for g in model.gaps():
@@ -51,9 +59,19 @@ def contours_document(model) -> dict:
 
 
 def read_contours(path) -> dict:
-    """A contours JSON file (version 2, or version 1 as version 2: its planes' ``u``, ``v``,
-    ``completeness`` and ``gaps`` are null, its curves' ``ends`` empty, since version 1 did
-    not record them)."""
+    """Read a contours JSON file (version 2, or version 1 given as version 2).
+
+    Version 1 did not record the planes' ``u``, ``v``, ``completeness`` and ``gaps`` (null
+    here) nor the curves' ``ends`` (empty here).
+
+    Examples
+    --------
+    >>> import os, tempfile, crossview as cv
+    >>> path = os.path.join(tempfile.mkdtemp(), "c.json")
+    >>> _ = cv.write_contours(cv.CrossSectionModel(cv.parse_planes("z:0:10:5")), path)
+    >>> cv.read_contours(path)["version"]
+    2
+    """
     p = Path(path)
     try:
         doc = json.loads(p.read_text())
@@ -90,6 +108,14 @@ def write_contours(model, path) -> Path:
     (parallel planes), origin, area (empty while open), perimeter of its curves, centroid
     of its area (u, v and x, y, z; empty while open), whether it is closed, its curves and
     its gaps' total length.
+
+    Examples
+    --------
+    >>> import os, tempfile, crossview as cv
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:0:10:5"))
+    >>> folder = tempfile.mkdtemp()
+    >>> [cv.write_contours(model, os.path.join(folder, f"c{ext}")).suffix for ext in (".json", ".dxf", ".svg", ".csv")]
+    ['.json', '.dxf', '.svg', '.csv']
     """
     ext = file_type(path, CONTOUR_TYPES, "contours")
     if ext == ".json":

@@ -35,6 +35,17 @@ def write_mesh(model, path, open: bool = False) -> Path:
     Coordinates are the modeling frame's, in the model's units (formats carry no unit; glTF
     readers assume metres). Vertices are shared: readers that merge by position find the
     same mesh (watertight when the model is complete).
+
+    Examples
+    --------
+    >>> import os, tempfile, trimesh, crossview as cv
+    >>> scene = cv.load_scene("examples/seed.toml")
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:5:55:10"))
+    >>> for view in scene.scan():
+    ...     _ = model.update(view)
+    >>> path = cv.write_mesh(model, os.path.join(tempfile.mkdtemp(), "seed.glb"))
+    >>> trimesh.load(path, force="mesh").is_watertight
+    True
     """
     ext = file_type(path, MESH_TYPES, "a mesh")
     mesh = model.to_mesh(open=open)

@@ -29,6 +29,13 @@ def model_points(model) -> np.ndarray:
         units (the point's position uncertainty along the plane); ``weight`` float32 (the
         information fused into it); ``plane`` int32 (its plane's index). Plane by plane, curve
         by curve, in contour order.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> pts = cv.model_points(cv.CrossSectionModel(cv.parse_planes("z:0:10:5")))
+    >>> pts.dtype.names, len(pts)
+    (('x', 'y', 'z', 'sigma', 'weight', 'plane'), 0)
     """
     t = model.table()
     out = np.zeros(t.num_points, dtype=[("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("sigma", "<f4"),
@@ -65,6 +72,13 @@ def write_points(model, path) -> Path:
     corner and the scale the power of ten that keeps 1e8 steps across the points' extent
     (at least a thousandth of the smallest sigma), so nothing is lost that the model knows;
     LAS has no unit field without a coordinate system, so its numbers are the model's units.
+
+    Examples
+    --------
+    >>> import os, tempfile, crossview as cv
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:0:10:5"))
+    >>> cv.write_points(model, os.path.join(tempfile.mkdtemp(), "p.laz")).name
+    'p.laz'
     """
     ext = file_type(path, POINT_TYPES, "points")
     pts = model_points(model)

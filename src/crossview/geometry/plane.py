@@ -37,6 +37,13 @@ class Plane:
     -----
     ``v = normal x u``, so (u, v, normal) is right-handed and a curve that is
     counter-clockwise in (u, v) is counter-clockwise seen from +normal.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> p = cv.Plane([0, 0, 30], [0, 0, 1])
+    >>> p.to_3d([[1.0, 2.0]]).tolist()  # plane coordinates (u, v) to the modeling frame
+    [[1.0, 2.0, 30.0]]
     """
 
     origin: np.ndarray
@@ -87,7 +94,7 @@ class Plane:
 
     @property
     def offset(self) -> float:
-        """D in ``normal . X + D = 0``."""
+        """The offset D of the plane's equation ``dot(normal, X) + D = 0``."""
         return -float(self.normal.dot(self.origin))
 
     def signed_distance(self, points) -> np.ndarray:

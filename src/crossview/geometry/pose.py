@@ -44,6 +44,13 @@ class Pose:
     -----
     A device point x maps to the modeling frame as ``X = R @ x + t`` (the seed's
     equation 11.12). Both frames are right-handed.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> pose = cv.Pose(cv.rotation_matrix({"axis": [0, 0, 1], "angle": 90}), [10.0, 0.0, 0.0])
+    >>> pose.apply([1.0, 0.0, 0.0]).round(9).tolist()  # X = R x + t
+    [10.0, 1.0, 0.0]
     """
 
     rotation: np.ndarray
@@ -140,6 +147,13 @@ def rotation_matrix(spec, name: str = "rotation") -> np.ndarray:
     Returns
     -------
     (3, 3) float64
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> R = cv.rotation_matrix({"euler": [0, 0, 90]})
+    >>> (R @ [1, 0, 0]).round(9).tolist()
+    [0.0, 1.0, 0.0]
     """
     if not isinstance(spec, dict):
         raise InputError(f"{name}: expected a table with axis/angle, euler, quaternion or matrix, got {spec!r}")
@@ -201,6 +215,13 @@ def look_at_rotation(position, look_at, up) -> np.ndarray:
     The device frame is right-handed with z along the boresight, x to the right
     of the image and y down the image; ``up`` fixes the roll so that device -y
     lies in the plane of ``up`` and the boresight.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> R = cv.look_at_rotation([0, -100, 0], [0, 0, 0], [0, 0, 1])
+    >>> (R[:, 2].round(9) + 0.0).tolist()  # the device's boresight (its z axis) points at the target
+    [0.0, 1.0, 0.0]
     """
     p = _vector3(position, "position")
     a = _vector3(look_at, "look_at")

@@ -75,6 +75,16 @@ class Gap:
         contour can only be longer).
     reasons : (str, str)
         Why the measured pieces end there (``jump``, ``missing``, ``border``, ``bound``).
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> scene = cv.load_scene("examples/seed.toml")
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:30:30:1"))
+    >>> _ = model.update(scene.scan()[0])  # one view sees about half of the cone
+    >>> (gap,) = model.gaps()
+    >>> gap.plane, gap.reasons, bool(gap.length > 0)
+    (0, ('jump', 'jump'), True)
     """
 
     plane: int
@@ -117,6 +127,16 @@ class CrossSectionModel:
     (material on the left; closed loops counter-clockwise for outer
     boundaries, clockwise for holes, seen from the plane's +normal).
     Adding a view whose ranges and pose were added before changes nothing.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> scene = cv.load_scene("examples/seed.toml")
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:5:55:10"))
+    >>> for view in scene.scan():
+    ...     _ = model.update(view)
+    >>> model.complete, abs(model.volume / scene.solid.slab([0, 0, 1], 5, 55).volume - 1) < 0.01
+    (True, True)
     """
 
     def __init__(self, planes, units: str | None = None):

@@ -46,6 +46,14 @@ class RangeImage:
     -----
     The arrays are made read-only: a RangeImage is a value. Pixel (i, j) is row
     i, column j; see docs/conventions.md for the device frame.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> ranges = np.full((2, 3), 100.0, np.float32)
+    >>> view = cv.RangeImage(ranges, cv.SphericalDevice(2, 3, (-1, 1), (-1, 1)), cv.Pose.identity())
+    >>> view.points("device").shape, bool(view.valid.all())
+    ((2, 3, 3), True)
     """
 
     __slots__ = ("ranges", "device", "pose", "units", "name", "noise", "max_range",
@@ -316,6 +324,16 @@ def load_view(path) -> RangeImage:
     FileFormatError
         The file is missing, truncated, not a crossview range image, or of a
         newer version; the message names the file and what is wrong.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np, crossview as cv
+    >>> view = cv.RangeImage(np.full((2, 3), 100.0, np.float32), cv.SphericalDevice(2, 3, (-1, 1), (-1, 1)),
+    ...                      cv.Pose.identity(), name="v")
+    >>> path = os.path.join(tempfile.mkdtemp(), "v.npz")
+    >>> view.save(path)
+    >>> cv.load_view(path) == view  # lossless
+    True
     """
     from pathlib import Path
 

@@ -67,6 +67,14 @@ class RBuffer:
     which object a hit triangle belongs to. Beams outside every object's
     convex hull, as seen from the sensor, are never cast. The range of a hit is solved in float64
     against the hit triangle's plane, so it is exact for the tessellation.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> rb = cv.RBuffer([("ball", cv.sphere([0, 0, 0], 10))])
+    >>> hit = rb.cast(cv.PinholeDevice(3, 3, 10, 10, 1, 1), cv.Pose(np.eye(3), [0, 0, -50]))
+    >>> bool(abs(float(hit.ranges[1, 1]) - 40.0) < 0.01), int(hit.object_ids[1, 1])  # the nearest range per beam
+    (True, 0)
     """
 
     def __init__(self, objects, threads: int | None = None, cull: bool = True):

@@ -26,6 +26,17 @@ class Scene:
     sensors : sequence of Sensor
     units : str
         Length unit of all coordinates (e.g. "mm").
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> ball = cv.sphere([0, 0, 0], 20)
+    >>> eye = cv.Sensor("eye", cv.SphericalDevice(32, 32, (-8, 8), (-8, 8)),
+    ...                 cv.Pose(cv.look_at_rotation([0, -200, 0], [0, 0, 0], [0, 0, 1]), [0, -200, 0]))
+    >>> (view,) = cv.Scene([("ball", ball)], [eye]).scan()
+    >>> import numpy as np
+    >>> bool(abs(float(np.nanmin(view.ranges)) - 180.0) < 0.1)  # the ball's near side
+    True
     """
 
     def __init__(self, objects, sensors=(), units: str = "mm", source: Path | None = None):
@@ -96,7 +107,23 @@ def volume_between(scene: Scene, planes) -> float | None:
 
 
 def load_scene(path) -> Scene:
-    """Read a scene TOML file (see docs/scene-files.md)."""
+    """Read a scene TOML file (see docs/scene-files.md).
+
+    Examples
+    --------
+    >>> import os, tempfile, crossview as cv
+    >>> path = os.path.join(tempfile.mkdtemp(), "ball.toml")
+    >>> _ = open(path, "w").write('''
+    ... [[object]]
+    ... name = "ball"
+    ... shape = "sphere"
+    ... center = [0, 0, 0]
+    ... radius = 10
+    ... ''')
+    >>> scene = cv.load_scene(path)
+    >>> scene.units, len(scene.sensors), round(scene.solid.volume / 4188.79, 2)
+    ('mm', 0, 1.0)
+    """
     data, base = read_scene_file(path)
     units, objects, sensors = parse_scene(data, base)
     return Scene(objects, sensors, units, source=Path(path))

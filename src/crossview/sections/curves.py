@@ -41,6 +41,14 @@ class Curve:
     Orientation: the object's material lies to the left of the direction of
     travel, seen from the plane's +normal. Closed outer boundaries are
     therefore counter-clockwise in (u, v), holes clockwise.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> view = cv.RangeImage.from_depth(np.full((16, 16), 100.0), 20, 20, 7.5, 7.5)  # a wall 100 units ahead
+    >>> (curve,) = cv.extract_sections(view, cv.parse_planes("y:0:0:1"))[0]
+    >>> curve.closed, curve.end_reasons, bool(np.allclose(curve.points[:, 2], 100.0))
+    (False, ('border', 'border'), True)
     """
 
     points: np.ndarray

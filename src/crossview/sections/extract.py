@@ -128,6 +128,15 @@ def extract_sections(view: RangeImage, planes, *, max_incidence: float | None = 
     - Cost: for a parallel family one pass over the pixels plus the output;
       for other families, per plane, only the tiles of pixels whose points
       can lie near it.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> view = cv.RangeImage.from_depth(np.full((16, 16), 100.0), 20, 20, 7.5, 7.5)  # a wall 100 units ahead
+    >>> sections = cv.extract_sections(view, cv.parse_planes("x:0:0:1"))
+    >>> pts = sections[0][0].points  # the wall's line on the plane x = 0
+    >>> bool(np.allclose(pts[:, 0], 0.0) and np.allclose(pts[:, 2], 100.0))
+    True
     """
     if not isinstance(view, RangeImage):
         raise InputError(f"view: expected a RangeImage, got {type(view).__name__}")

@@ -101,6 +101,13 @@ class ParallelPlanes(PlaneFamily):
     Plane k's 2-D frame has its origin at the foot of ``origin`` on the plane;
     its u axis is the modeling axis least aligned with the normal, projected
     (normal +z: u = +x, v = +y). Heights need not be sorted or evenly spaced.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> planes = cv.ParallelPlanes.from_range([0, 0, 1], 0.0, 10.0, 2.5)
+    >>> planes.heights.tolist(), planes[1].origin.tolist()
+    ([0.0, 2.5, 5.0, 7.5, 10.0], [0.0, 0.0, 2.5])
     """
 
     normal: np.ndarray
@@ -176,6 +183,13 @@ class RadialPlanes(PlaneFamily):
     Plane k contains the axis and the radial direction
     ``r_k = cos(a_k) e0 + sin(a_k) (axis x e0)``; its frame is u = r_k, v = axis,
     normal = r_k x axis.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> planes = cv.RadialPlanes.evenly([0, 0, 0], [0, 0, 1], 4)  # four half-planes about z
+    >>> len(planes)
+    4
     """
 
     axis_point: np.ndarray
@@ -246,6 +260,14 @@ class GuidePlanes(PlaneFamily):
     its normal the curve's tangent there. Its u axis is carried along the
     curve by parallel transport (a rotation-minimising frame) from the
     modeling axis least aligned with the first tangent, so u does not twist.
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> guide = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0]])  # a straight guide along x
+    >>> planes = cv.GuidePlanes(guide, step=25.0, radius=10.0)
+    >>> len(planes), planes[1].normal.tolist(), planes[1].origin.tolist()
+    (5, [1.0, 0.0, 0.0], [25.0, 0.0, 0.0])
     """
 
     points: np.ndarray

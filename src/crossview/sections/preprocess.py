@@ -27,6 +27,15 @@ def median_ranges(view: RangeImage, size: int = 3) -> RangeImage:
         Same device, pose and metadata. Pixels without a return stay without
         one; only returns enter the medians (a window's missing samples are
         ignored, not counted as zeros).
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> ranges = np.full((5, 5), 100.0, np.float32)
+    >>> ranges[2, 2] = 500.0  # an outlier
+    >>> view = cv.RangeImage(ranges, cv.PinholeDevice(5, 5, 10, 10, 2, 2), cv.Pose.identity())
+    >>> float(cv.median_ranges(view, 3).ranges[2, 2])
+    100.0
     """
     if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size % 2 == 0:
         raise InputError(f"size: must be an odd positive integer, got {size!r}")
@@ -52,7 +61,7 @@ def jump_edge_map(view: RangeImage, threshold: float | None = None, sigma: float
     ----------
     view : RangeImage
     threshold : float, view units, optional
-        |Laplacian| above which a pixel is on a jump edge. Default: 8 times the
+        absolute Laplacian above which a pixel is on a jump edge. Default: 8 times the
         range footprint of one pixel at the largest range (``r * dtheta``),
         well above what a smooth surface gives.
     sigma : float, pixels
@@ -62,6 +71,15 @@ def jump_edge_map(view: RangeImage, threshold: float | None = None, sigma: float
     -------
     (H, W) bool
         True on jump edges and next to missing data (where the Laplacian is undefined).
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> depth = np.full((8, 8), 100.0)
+    >>> depth[:, 4:] = 300.0  # a step: an occlusion boundary between columns 3 and 4
+    >>> edges = cv.jump_edge_map(cv.RangeImage.from_depth(depth, 100, 100, 3.5, 3.5))
+    >>> np.flatnonzero(edges.any(axis=0)).tolist()
+    [3, 4]
     """
     r = view.ranges.astype(np.float64)
     valid = np.isfinite(r)

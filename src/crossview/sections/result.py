@@ -25,6 +25,14 @@ class Sections:
     planes : PlaneFamily
     curves : CurveTable, or one list of Curve per plane
     view, units : str
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> view = cv.RangeImage.from_depth(np.full((16, 16), 100.0), 20, 20, 7.5, 7.5)  # a wall 100 units ahead
+    >>> sections = cv.extract_sections(view, cv.parse_planes("y:-20:20:10"))
+    >>> len(sections), [len(sections[k]) for k in range(len(sections))]  # a curve on each plane
+    (5, [1, 1, 1, 1, 1])
     """
 
     def __init__(self, planes, curves, view: str = "", units: str = ""):

@@ -49,6 +49,13 @@ def parse_planes(spec: str, max_planes: int | None = MAX_PLANES):
     STOP is included when it falls on the step (to 1e-9 of a step). A family of more than
     ``max_planes`` planes (default :data:`crossview.limits.MAX_PLANES`; None: any number) is
     refused before any plane is made.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> planes = cv.parse_planes("z:0.25:59.75:0.5")  # AXIS:START:STOP:STEP, STOP included
+    >>> len(planes), float(planes.heights[60])
+    (120, 30.25)
     """
     if not isinstance(spec, str) or not spec:
         raise InputError(f"planes: expected AXIS:START:STOP:STEP or a TOML file, got {spec!r}")

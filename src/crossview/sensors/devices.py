@@ -127,6 +127,13 @@ class SphericalDevice(DeviceModel):
     ``x = r sin(beta) cos(alpha)``, ``y = r sin(alpha)``, ``z = r cos(beta) cos(alpha)``.
     With ``alpha_first < alpha_last`` the rows run towards +y (down the image);
     with ``beta_first < beta_last`` the columns run towards +x (right).
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> dev = cv.SphericalDevice(3, 5, (-10, 10), (-20, 20))  # rows over alpha, columns over beta, degrees
+    >>> dev.directions().shape, bool(abs(dev.directions()[1, 2, 2] - 1) < 1e-12)  # the centre looks along z
+    ((3, 5, 3), True)
     """
 
     rows: int
@@ -205,6 +212,14 @@ class PinholeDevice(DeviceModel):
     normalised. Ranges are along that beam; :meth:`depth_factor` converts them
     to z-depth (``depth = range * factor``). Use :meth:`from_fov` to give a
     field of view instead of focal lengths.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> cam = cv.PinholeDevice(4, 6, fx=300, fy=300, cx=2.5, cy=1.5)
+    >>> d = cam.directions()[1, 2]
+    >>> bool(abs(d[0] / d[2] - (2 - 2.5) / 300) < 1e-12)  # pixel (i, j) = (1, 2): x/z = (j - cx) / fx
+    True
     """
 
     rows: int
@@ -282,6 +297,14 @@ class GridDevice(DeviceModel):
     pixel's direction is its point over its length, and its range the length.
     Equality is identity (two grids are the same device only if they are the
     same object).
+
+    Examples
+    --------
+    >>> import numpy as np, crossview as cv
+    >>> points = np.array([[[0.0, 0.0, 100.0], [10.0, 0.0, 100.0]]])  # a 1 x 2 grid of scanner points
+    >>> dev, ranges = cv.GridDevice.from_points(points)
+    >>> dev.rows, dev.cols, [round(float(r), 3) for r in ranges[0]]
+    (1, 2, [100.0, 100.499])
     """
 
     type = "grid"

@@ -46,6 +46,13 @@ class NoiseModel:
     ``sigma + sigma_proportional * r + sigma_incidence * tan(theta)``.
     Noise is applied in the order: mixed pixels, Gaussian noise, quantization,
     dropouts; a noisy range at or beyond the sensor's max range is no return.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> noise = cv.NoiseModel(sigma=0.1, dropout=0.01, seed=7)  # mm of range noise, 1% of beams lost
+    >>> noise.is_zero, cv.NoiseModel().is_zero
+    (False, True)
     """
 
     sigma: float = 0.0

@@ -28,6 +28,14 @@ class Sensor:
         Returns at or beyond it are no return (NaN). Default: unlimited.
     noise : NoiseModel or None
         None for a noise-free sensor.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> s = cv.Sensor("front", cv.PinholeDevice(48, 64, 60, 60, 31.5, 23.5),
+    ...               cv.Pose(cv.look_at_rotation([0, -300, 0], [0, 0, 0], [0, 0, 1]), [0, -300, 0]))
+    >>> s.name, s.device.type
+    ('front', 'pinhole')
     """
 
     name: str

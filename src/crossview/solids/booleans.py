@@ -21,15 +21,39 @@ def _boolean(solids, op, what: str) -> Solid:
 
 
 def union(solids) -> Solid:
-    """Boolean OR of two or more solids."""
+    """Boolean OR of two or more solids.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> a, b = cv.box([0, 0, 0], [2, 2, 2]), cv.box([1, 0, 0], [2, 2, 2])
+    >>> cv.union([a, b]).volume  # (8 + 8 - 4)
+    12.0
+    """
     return _boolean(solids, mf.OpType.Add, "union")
 
 
 def difference(solids) -> Solid:
-    """The first solid minus all the others."""
+    """The first solid minus all the others.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> a, b = cv.box([0, 0, 0], [2, 2, 2]), cv.box([1, 0, 0], [2, 2, 2])
+    >>> cv.difference([a, b]).volume  # a less b
+    4.0
+    """
     return _boolean(solids, mf.OpType.Subtract, "difference")
 
 
 def intersection(solids) -> Solid:
-    """Boolean AND of two or more solids."""
+    """Boolean AND of two or more solids.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> a, b = cv.box([0, 0, 0], [2, 2, 2]), cv.box([1, 0, 0], [2, 2, 2])
+    >>> cv.intersection([a, b]).volume
+    4.0
+    """
     return _boolean(solids, mf.OpType.Intersect, "intersection")

@@ -88,7 +88,14 @@ def _place(m: mf.Manifold, base, axis, name: str) -> Solid:
 
 # -- primitives --------------------------------------------------------------
 def box(center, size, *, name: str = "box") -> Solid:
-    """Axis-aligned box. ``size`` (3,) full edge lengths, model units."""
+    """Axis-aligned box. ``size`` (3,) full edge lengths, model units.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> cv.box([0, 0, 5], [10, 20, 10]).bounds.tolist()
+    [[-5.0, -10.0, 0.0], [5.0, 10.0, 10.0]]
+    """
     s = vector(size, f"{name}.size")
     if np.any(s <= 0):
         raise InputError(f"{name}.size: edge lengths must be positive, got {s.tolist()}")
@@ -96,7 +103,14 @@ def box(center, size, *, name: str = "box") -> Solid:
 
 
 def sphere(center, radius, *, tolerance=None, relative_tolerance=None, name: str = "sphere") -> Solid:
-    """Sphere, tessellated so that no point of its surface is further than the tolerance inside."""
+    """Sphere, tessellated so that no point of its surface is further than the tolerance inside.
+
+    Examples
+    --------
+    >>> import math, crossview as cv
+    >>> abs(cv.sphere([0, 0, 0], 10).volume / (4 / 3 * math.pi * 1000) - 1) < 1e-3  # a fine tessellation
+    True
+    """
     r = _positive(radius, f"{name}.radius")
     return Solid(_geodesic_sphere(r, _tolerance(2 * r, tolerance, relative_tolerance), name).translate(
         tuple(vector(center, f"{name}.center"))))
@@ -120,7 +134,14 @@ def _geodesic_sphere(r: float, tol: float, name: str = "sphere") -> mf.Manifold:
 
 
 def ellipsoid(center, radii, *, tolerance=None, relative_tolerance=None, name: str = "ellipsoid") -> Solid:
-    """Axis-aligned ellipsoid with semi-axes ``radii`` (3,)."""
+    """Axis-aligned ellipsoid with semi-axes ``radii`` (3,).
+
+    Examples
+    --------
+    >>> import math, crossview as cv
+    >>> abs(cv.ellipsoid([0, 0, 0], [1, 2, 3]).volume / (4 / 3 * math.pi * 6) - 1) < 1e-3
+    True
+    """
     r = vector(radii, f"{name}.radii")
     if np.any(r <= 0):
         raise InputError(f"{name}.radii: must be positive, got {r.tolist()}")
@@ -158,6 +179,13 @@ def cone(base, axis, height, radius_bottom, radius_top, *, tolerance=None, relat
         Radii of the end faces; a pair [rx, ry] gives an elliptic section whose
         rx lies along the local x axis (the modeling x axis for a +z axis; rotate
         the object to turn it). Either end may be 0 (an apex), not both.
+
+    Examples
+    --------
+    >>> import math, crossview as cv
+    >>> exact = math.pi * 10 / 3 * (5 ** 2 + 5 * 2 + 2 ** 2)  # a frustum of radii 5 and 2, height 10
+    >>> abs(cv.cone([0, 0, 0], [0, 0, 1], 10, 5, 2).volume / exact - 1) < 1e-3
+    True
     """
     h = _positive(height, f"{name}.height")
     rb = _radii(radius_bottom, f"{name}.radius_bottom")
@@ -180,7 +208,14 @@ def cone(base, axis, height, radius_bottom, radius_top, *, tolerance=None, relat
 
 
 def cylinder(base, axis, height, radius, *, tolerance=None, relative_tolerance=None, name: str = "cylinder") -> Solid:
-    """Cylinder (circular, or elliptic with ``radius = [rx, ry]``) from ``base`` along ``axis``."""
+    """Cylinder (circular, or elliptic with ``radius = [rx, ry]``) from ``base`` along ``axis``.
+
+    Examples
+    --------
+    >>> import math, crossview as cv
+    >>> abs(cv.cylinder([0, 0, 0], [0, 0, 1], 10, 5).volume / (math.pi * 25 * 10) - 1) < 1e-3
+    True
+    """
     r = _radii(radius, f"{name}.radius")
     if r.min() <= 0:
         raise InputError(f"{name}.radius: must be positive, got {radius!r}")
@@ -189,7 +224,14 @@ def cylinder(base, axis, height, radius, *, tolerance=None, relative_tolerance=N
 
 def torus(center, axis, major_radius, minor_radius, *, tolerance=None, relative_tolerance=None,
           name: str = "torus") -> Solid:
-    """Ring torus around ``axis`` through ``center``; ``minor_radius < major_radius``."""
+    """Ring torus around ``axis`` through ``center``; ``minor_radius < major_radius``.
+
+    Examples
+    --------
+    >>> import math, crossview as cv
+    >>> abs(cv.torus([0, 0, 0], [0, 0, 1], 10, 2).volume / (2 * math.pi ** 2 * 10 * 4) - 1) < 2e-3
+    True
+    """
     R = _positive(major_radius, f"{name}.major_radius")
     r = _positive(minor_radius, f"{name}.minor_radius")
     if r >= R:
@@ -204,7 +246,16 @@ def torus(center, axis, major_radius, minor_radius, *, tolerance=None, relative_
 
 
 def mesh(path, *, name: str = "mesh") -> Solid:
-    """A closed triangle mesh from an STL, OBJ, PLY, OFF, glTF or GLB file (read by trimesh)."""
+    """A closed triangle mesh from an STL, OBJ, PLY, OFF, glTF or GLB file (read by trimesh).
+
+    Examples
+    --------
+    >>> import tempfile, os, trimesh, crossview as cv
+    >>> path = os.path.join(tempfile.mkdtemp(), "cube.stl")
+    >>> trimesh.creation.box([2, 2, 2]).export(path) and None
+    >>> cv.mesh(path).volume
+    8.0
+    """
     import trimesh
 
     p = Path(path)

@@ -26,6 +26,13 @@ class Solid:
 
     Solids are immutable: transforms and Boolean operations return new solids.
     Lengths are in the scene's units.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> block = cv.box([0, 0, 0], [10, 20, 30])
+    >>> block.volume, block.section(cv.Plane([0, 0, 0], [0, 0, 1])).area
+    (6000.0, 200.0)
     """
 
     __slots__ = ("_m", "_tri")
