@@ -15,8 +15,9 @@ RANK = {
     "scene": 4, "sections": 4,
     "model": 5,
     "database": 6, "display": 6, "export": 6,
-    "cli": 7,
-    "__main__": 8, "": 8,  # the package's own __init__
+    "viewer": 7,
+    "cli": 8,
+    "__main__": 9, "": 9,  # the package's own __init__
 }
 
 

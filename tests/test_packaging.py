@@ -29,3 +29,15 @@ def test_the_package_ships_its_schemas_and_type_marker():
         assert schema["$schema"].startswith("https://json-schema.org/")
     assert (pkg / "py.typed").is_file()
     assert "MIT License" in (ROOT / "LICENSE").read_text()
+
+
+def test_the_viewers_scripts_are_the_pinned_ones():
+    import hashlib
+
+    from crossview.viewer.page import ASSETS, asset
+
+    for name, digest in ASSETS.items():
+        assert hashlib.sha256(asset(name)).hexdigest() == digest, name
+    pkg = resources.files("crossview") / "viewer" / "assets"
+    assert "MIT" in (pkg / "LICENSE-three.txt").read_text()
+    assert sorted(p.name for p in pkg.iterdir()) == sorted([*ASSETS, "LICENSE-three.txt"])

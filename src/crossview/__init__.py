@@ -57,7 +57,7 @@ __all__ = [
 ]
 
 
-_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene",
+_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene", "viewer",
                 "sections", "sensors", "solids"}
 
 

@@ -57,6 +57,8 @@ def register(sub) -> None:
     p.add_argument("--contours", metavar="FILE", help="contours: .json, .dxf, .svg, .csv")
     p.add_argument("--mesh", metavar="FILE", help="mesh: .stl, .obj, .ply, .glb, .gltf, .off")
     p.add_argument("--points", metavar="FILE", help="contour points: .ply, .xyz, .csv, .las, .laz")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="the viewer's page with the model inside, one file that opens offline (crossview view)")
     p.add_argument("--open", action="store_true",
                    help="mesh an incomplete model's seen surface (gaps as its boundaries; not watertight)")
     p.set_defaults(run=run_export)
@@ -197,9 +199,10 @@ def run_export(args) -> int:
     jobs = [(kind, path, writer, types) for kind, path, writer, types in (
         ("contours", args.contours, write_contours, CONTOUR_TYPES),
         ("mesh", args.mesh, lambda m, p: write_mesh(m, p, open=args.open), MESH_TYPES),
-        ("points", args.points, write_points, POINT_TYPES)) if path]
+        ("points", args.points, write_points, POINT_TYPES),
+        ("html", args.html, lambda m, p: _write_html(args.model, p), {".html": "the viewer's page"})) if path]
     if not jobs:
-        raise InputError("export: give at least one of --contours, --mesh, --points")
+        raise InputError("export: give at least one of --contours, --mesh, --points, --html")
     # every output checked before anything is written: none over the model, none twice, known types
     check_outputs([path for _, path, _, _ in jobs], [args.model])
     for kind, path, _, types in jobs:
@@ -222,6 +225,13 @@ def run_export(args) -> int:
             print(f"{path}: {kind}, {done[-1]['bytes']:,} bytes")
     say(args, {"format": "crossview-export", "version": 1, "written": done, "not_written": refused}, None)
     return status
+
+
+def _write_html(model_path, path) -> None:
+    from ..viewer import write_html
+
+    with _open(model_path, readonly=True) as db, db.snapshot():
+        write_html(db, path)
 
 
 def run_show(args) -> int:
