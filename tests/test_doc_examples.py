@@ -49,6 +49,12 @@ def test_the_readme_tour_runs_and_says_what_it_gets(tmp_path, monkeypatch):
         assert (tmp_path / name).stat().st_size > 0
 
 
+def test_the_api_reference_lists_every_public_name():
+    index = (ROOT / "docs" / "api" / "index.rst").read_text()
+    listed = set(re.findall(r"^   (\w+)$", index, re.M))
+    assert set(PUBLIC) - listed == set()
+
+
 def test_the_api_reference_builds_without_a_warning(tmp_path):
     sphinx = pytest.importorskip("sphinx.cmd.build")
     out = tmp_path / "html"

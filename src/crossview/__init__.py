@@ -37,6 +37,7 @@ _LAZY = {
     ".model": ["CrossSectionModel", "Gap"],
     ".sections": ["Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
                   "jump_edge_map", "median_ranges", "parse_planes"],
+    ".planning": ["PlannedView", "plan_views", "ring_candidates", "sphere_candidates"],
     ".export": ["contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points"],
 }
 _HOME = {name: module for module, names in _LAZY.items() for name in names}
@@ -53,11 +54,12 @@ __all__ = [
     "jump_edge_map", "median_ranges", "parse_planes",
     "CrossSectionModel", "Gap",
     "contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points",
+    "PlannedView", "plan_views", "ring_candidates", "sphere_candidates",
     "__version__",
 ]
 
 
-_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene", "viewer",
+_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene", "viewer", "planning",
                 "sections", "sensors", "solids"}
 
 

@@ -353,6 +353,12 @@ def _apply_transforms(t: _Table, solid):
     return solid
 
 
+def parse_sensor(raw, where: str = "sensor") -> Sensor:
+    """A sensor from a table as scene files write one (``[[sensor]]``, docs/scene-files.md);
+    errors name ``where`` and the key."""
+    return _build_sensor(raw, where)
+
+
 def _build_sensor(raw, where: str) -> Sensor:
     t = _Table(raw, where)
     name = t.string("name", required=True)

@@ -1,0 +1,8 @@
+"""Next-view planning: candidate sensor positions ranked by what each would close."""
+
+from .candidates import aimed_sensor, ring_candidates, sphere_candidates
+from .files import candidates_from_file
+from .plan import PlannedView, plan_views
+
+__all__ = ["PlannedView", "aimed_sensor", "candidates_from_file", "plan_views", "ring_candidates",
+           "sphere_candidates"]

@@ -1,0 +1,224 @@
+"""The next views: candidates ranked by the unseen contour each is expected to close."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..sensors import PinholeDevice, Sensor, SphericalDevice
+
+__all__ = ["PlannedView", "plan_views"]
+
+#: A gap counts as seen from a candidate whose line of sight meets its outward side within
+#: this angle of the normal (beyond, the surface is grazed and its returns are jump edges).
+MAX_INCIDENCE_DEG = 75.0
+
+
+@dataclass(frozen=True)
+class PlannedView:
+    """One ranked candidate: the sensor to place next and what the model expects it to close.
+
+    Attributes
+    ----------
+    sensor : Sensor
+    gain : float, model units
+        Gap length expected to close: each gap the candidate sees counts its length times the
+        share of its five probes (along the contour it may hide) in the field, in range,
+        facing the candidate and not hidden behind the measured surface.
+    gaps : int
+        Gaps it sees at least in part.
+    rank : int
+        0 for the best.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> scene = cv.load_scene("examples/seed.toml")
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:10:50:20"))
+    >>> _ = model.update(scene.scan()[0])
+    >>> (best,) = cv.plan_views(model, cv.ring_candidates([0, 0, 30], 300.0, 6, scene.sensors[0]))
+    >>> best.rank, best.gaps > 0, isinstance(best.sensor, cv.Sensor)
+    (0, True, True)
+    """
+
+    sensor: Sensor
+    gain: float
+    gaps: int
+    rank: int
+
+
+def _in_field(device, x) -> np.ndarray:
+    """(N,) bool: device-frame points inside the device's field of view."""
+    z = x[:, 2]
+    if isinstance(device, PinholeDevice):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = device.fx * x[:, 0] / z + device.cx
+            v = device.fy * x[:, 1] / z + device.cy
+        return (z > 0) & (u >= -0.5) & (u <= device.cols - 0.5) & (v >= -0.5) & (v <= device.rows - 0.5)
+    if isinstance(device, SphericalDevice):
+        r = np.linalg.norm(x, axis=1)
+        alpha = np.degrees(np.arcsin(np.clip(x[:, 1] / np.maximum(r, 1e-300), -1, 1)))
+        beta = np.degrees(np.arctan2(x[:, 0], z))
+        a0, a1 = sorted(device.alpha)
+        b0, b1 = sorted(device.beta)
+        return (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)
+    raise InputError(f"candidates: a {device.type} device cannot be planned for (spherical or pinhole)")
+
+
+def plan_views(model, candidates, n: int = 1, standoff: float | None = None, floor: float | None = None,
+               max_incidence: float = MAX_INCIDENCE_DEG) -> list[PlannedView]:
+    """Rank candidate sensors by the unseen contour each is expected to close, from the model alone.
+
+    Parameters
+    ----------
+    model : CrossSectionModel
+    candidates : sequence of Sensor
+        From :func:`sphere_candidates`, :func:`ring_candidates`, a file
+        (:func:`~crossview.planning.candidates_from_file`), or any list.
+    n : int, optional
+        How many views to plan: the best, then (greedily) the best for the gaps it leaves,
+        and so on; each candidate at most once.
+    standoff : float, model units, optional
+        Candidates nearer than this to the model's bounding box are unreachable (default: a
+        tenth of the box's largest side; 0 keeps all).
+    floor : float, optional
+        Candidates below this height (model z) are unreachable (a table, a turntable).
+    max_incidence : float, degrees, optional
+
+    Returns
+    -------
+    list of PlannedView
+        Best first; ties go to the candidate listed first. Fewer than ``n`` when fewer
+        candidates are reachable; a gain of 0 when a candidate sees no gap.
+
+    Notes
+    -----
+    The contour a gap hides is taken as the half circle over its chord on the side away from
+    the material (a curve keeps the material on its left seen from its plane's +normal, so
+    for a gap from tail to head along t on a plane of normal m that side is ``t x m``),
+    probed at five points, each facing away from the circle's centre. A probe counts for a
+    candidate when it lies in the candidate's field and range, faces it within
+    ``max_incidence``, and the line of sight meets no part of the measured surface (the
+    model's open mesh, one batch of Embree rays) before it. The true scene is never consulted.
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> scene = cv.load_scene("examples/seed.toml")
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:10:50:10"))
+    >>> _ = model.update(scene.scan()[0])
+    >>> template = scene.sensors[0]
+    >>> ring = cv.ring_candidates([0, 0, 30], 300.0, 8, template, elevation=20)
+    >>> best = cv.plan_views(model, ring)[0]
+    >>> best.gain > 0, best.sensor.name != "ring-0"
+    (True, True)
+    """
+    cands = list(candidates)
+    if not cands:
+        raise InputError("candidates: none given")
+    for s in cands:
+        if not isinstance(s, Sensor):
+            raise InputError(f"candidates: expected Sensor values, got {type(s).__name__}")
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise InputError(f"n: expected a positive whole number, got {n!r}")
+    lo, hi = (np.asarray(b, float) for b in model.bounds) if model.num_points else (np.zeros(3), np.zeros(3))
+    if standoff is None:
+        standoff = 0.1 * float(np.max(hi - lo)) if model.num_points else 0.0
+    pos = np.array([s.pose.translation for s in cands], float)
+    reach = np.ones(len(cands), bool)
+    if model.num_points and standoff > 0:
+        outside = np.maximum(np.maximum(lo - pos, pos - hi), 0.0)
+        reach &= np.linalg.norm(outside, axis=1) >= standoff
+    if floor is not None:
+        reach &= pos[:, 2] >= float(floor)
+    probes, owner, outward, lengths = _probes(model)
+    seen = np.zeros((len(cands), len(probes)), bool)
+    if len(probes):
+        mesh = model.to_mesh(open=not model.complete) if hasattr(model.planes, "heights") else None
+        seen[reach] = _visible([s for s, r in zip(cands, reach) if r], probes, outward, mesh,
+                               math.cos(math.radians(max_incidence)))
+    # a gap's share: the fraction of its probes seen; gain = length x share
+    G = len(lengths)
+    share = np.zeros((len(cands), G))
+    for g in range(G):
+        share[:, g] = seen[:, owner == g].mean(axis=1) if np.any(owner == g) else 0.0
+    left = np.ones(G)  # what remains unseen of each gap, as views are picked
+    out, used = [], np.zeros(len(cands), bool)
+    for rank in range(min(n, int(reach.sum()))):
+        gain = (share * (left * lengths)[None, :]).sum(axis=1)
+        gain[~reach | used] = -1.0
+        i = int(np.argmax(gain))  # (first of the best: ties go to the earlier candidate)
+        used[i] = True
+        out.append(PlannedView(cands[i], float(max(gain[i], 0.0)), int((share[i] > 0).sum()), rank))
+        left *= 1.0 - share[i]
+    return out
+
+
+#: Where the hidden contour of a gap is probed: angles along a half circle over the gap's
+#: chord, bulging outward (degrees from the head end; the ends themselves were seen).
+_ARC = np.radians([150.0, 120.0, 90.0, 60.0, 30.0])
+
+
+def _probes(model):
+    """(P, 3) probe points, (P,) their gap, (P, 3) the surface's outward unit normal there,
+    (G,) gap lengths.
+
+    The contour a gap hides is taken as the half circle over its chord on the outward side
+    (a silhouette's far side: the seed's cone behind its jump edges); each probe faces away
+    from the circle's centre, so that one view sees about half of a round hidden surface."""
+    gaps = model.gaps()
+    pts, owner, normals, lengths = [], [], [], []
+    for g_i, g in enumerate(gaps):
+        m = np.asarray(model.planes[g.plane].normal, float)
+        a, b = np.asarray(g.start, float), np.asarray(g.end, float)
+        t = b - a
+        L = float(np.linalg.norm(t))
+        o = np.cross(t, m)
+        if not (L > 0 and np.linalg.norm(o) > 0):
+            lengths.append(g.length)
+            continue
+        t, o = t / L, o / np.linalg.norm(o)
+        mid = 0.5 * (a + b)
+        for th in _ARC:
+            nrm = math.cos(th) * t + math.sin(th) * o
+            pts.append(mid + 0.5 * L * nrm)
+            owner.append(g_i)
+            normals.append(nrm)
+        lengths.append(g.length)
+    if not pts:
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float)
+    return np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float)
+
+
+def _visible(sensors, probes, normals, mesh, cos_max) -> np.ndarray:
+    """(S, P) bool: probe p seen by sensor s (field, range, facing, nothing measured between)."""
+    out = np.zeros((len(sensors), len(probes)), bool)
+    origins, dirs, where, far = [], [], [], []
+    for i, s in enumerate(sensors):
+        c = np.asarray(s.pose.translation, float)
+        d = probes - c
+        dist = np.linalg.norm(d, axis=1)
+        u = d / dist[:, None]
+        ok = (-np.einsum("ij,ij->i", u, normals)) >= cos_max  # the probe's surface faces the sensor
+        ok &= dist <= s.max_range
+        ok &= _in_field(s.device, d @ np.asarray(s.pose.rotation, float))  # device frame: R^T (p - c)
+        out[i] = ok
+        idx = np.flatnonzero(ok)
+        origins.append(np.repeat(c[None], len(idx), 0))
+        dirs.append(u[idx])
+        where.append(np.column_stack([np.full(len(idx), i), idx]))
+        far.append(dist[idx])
+    if mesh is None or not len(mesh.faces) or not out.any():
+        return out
+    from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+    O, D, W, F = np.vstack(origins), np.vstack(dirs), np.vstack(where), np.concatenate(far)
+    hits, rays = RayMeshIntersector(mesh).intersects_location(O, D, multiple_hits=False)[:2]
+    if len(rays):  # (one batch of Embree rays for every candidate)
+        blocked = np.linalg.norm(hits - O[rays], axis=1) < F[rays] * 0.995
+        r = rays[blocked]
+        out[W[r, 0], W[r, 1]] = False
+    return out
