@@ -1,5 +1,7 @@
 """Next-view planning: candidates, reachability, and a first choice that pays."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import shapely
@@ -127,3 +129,35 @@ def test_plan_command_reads_a_candidates_file(seed_scene, tmp_path, capsys):
     spec.write_text('kind = "cube"\n[sensor]\ntype = "spherical"\nrows = 9\ncols = 9\nalpha = [-1, 1]\nbeta = [-1, 1]\n')
     assert main(["plan", str(db_path), "--candidates", str(spec)]) == 2
     assert "kind: expected one of sphere, ring, list, got 'cube'" in capsys.readouterr().err
+
+
+def test_auto_models_a_scene_view_by_view(tmp_path, capsys):
+    import json
+
+    from PIL import Image
+
+    from crossview.cli.main import main
+    from crossview.database import ModelDatabase
+
+    scene = tmp_path / "s.toml"
+    scene.write_text((Path(__file__).parent.parent / "examples" / "seed.toml").read_text()
+                     .replace("rows = 512", "rows = 128").replace("cols = 512", "cols = 128"))
+    out = tmp_path / "a.db"
+    capsys.readouterr()
+    assert main(["auto", str(scene), "--planes", "z:4:56:8", "--max-views", "8", "--elevation", "0:90",
+                 "-o", str(out), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    views = record["views"]
+    assert record["complete"] and 2 <= len(views) <= 8 and views[0]["expected"] is None
+    assert all(v["expected"] > 0 for v in views[1:])
+    c = [v["completeness"] for v in views]
+    assert c == sorted(c) and c[-1] == 1.0  # each planned view added something
+    with ModelDatabase.open(out, readonly=True) as db:
+        assert db.view_count == len(views) and db.model().complete
+    assert json.loads((tmp_path / "a-completeness.json").read_text()) == record
+    assert Image.open(tmp_path / "a-completeness.png").size == (480, 300)
+    # stopped by --max-views
+    assert main(["auto", str(scene), "--planes", "z:4:56:8", "--max-views", "1", "-o", str(tmp_path / "b.db"),
+                 "-q"]) == 0
+    with ModelDatabase.open(tmp_path / "b.db", readonly=True) as db:
+        assert db.view_count == 1

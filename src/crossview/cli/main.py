@@ -12,7 +12,7 @@ __all__ = ["main", "build_parser"]
 
 COMMANDS = (simulate, sections, fuse, db, importer, plan, view)
 #: commands that run the numba kernels (compiled before they start on a first run: _warmup.py)
-_KERNEL_COMMANDS = {"simulate", "sections", "fuse", "add", "model", "import"}
+_KERNEL_COMMANDS = {"simulate", "sections", "fuse", "add", "model", "import", "auto"}
 
 
 def build_parser() -> argparse.ArgumentParser:
