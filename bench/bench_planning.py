@@ -2,7 +2,7 @@
 
 Three concave scenes of crossview's own solids (an L-bracket with a blind pocket and a bore, a
 block with angled blind bores in its sides and a slot in its top, a cylinder with a deep
-narrow slot) on a floor, seen by one spherical sensor (256 x 256, +-14 degrees) at 300 mm.
+slot), every concavity opening to the upper half-space, on a floor, seen by one spherical sensor (256 x 256, +-14 degrees) at 300 mm.
 Coverage is the truth: the share of the exact slices' contours within 0.5 mm of the model's
 curves. Counted: views until 99.5% coverage (at most 16),
 - fixed: an evenly spaced ring of k views at elevation 10, 30, 50 or 70 degrees (the best
@@ -29,18 +29,21 @@ RADIUS, TARGET, MAX_VIEWS = 300.0, 0.995, 16
 
 
 def scenes():
+    """Concavities every one of which opens to the upper half-space (a sensor above the floor can
+    see into each from some direction), so that full coverage is possible."""
     bracket = cv.difference([
         cv.union([cv.box([0, 0, 5], [80, 60, 10]), cv.box([-30, 0, 35], [20, 60, 60])]),
         cv.box([-22, 0, 40], [8, 24, 20]),  # a blind pocket in the upright's inner face
-        cv.cylinder([10, 0, -1], [0, 0, 1], 8, 6)])  # a blind bore from below... through the base's top
+        cv.cylinder([10, 0, 5.5], [0, 0, 1], 8, 6)])  # a blind bore into the base's top
     block = cv.difference([
         cv.box([0, 0, 25], [70, 50, 50]),
-        cv.cylinder([35, 10, 30], [-1, 0, -0.4], 25, 5), cv.cylinder([-35, -10, 20], [1, 0, 0.3], 25, 5),
-        cv.cylinder([0, 25, 35], [0.3, -1, 0], 20, 4), cv.cylinder([10, -25, 15], [-0.2, 1, 0.2], 20, 4),
-        cv.box([0, 0, 45], [40, 6, 12])])  # a narrow slot in the top
-    slotted = cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 50, 25), cv.box([15, 0, 25], [30, 5, 40])])
-    return [("L-bracket", bracket, (1.0, 64.0)), ("bored block", block, (1.0, 49.0)),
-            ("slotted cylinder", slotted, (1.0, 49.0))]
+        cv.cylinder([37, 10, 30], [-1, 0, -0.4], 14, 6), cv.cylinder([-37, -10, 20], [1, 0, -0.3], 14, 6),
+        cv.cylinder([0, 27, 35], [0.3, -1, 0], 12, 6), cv.cylinder([10, -27, 25], [-0.2, 1, -0.2], 12, 6),
+        cv.box([0, 0, 45], [40, 10, 12])])  # a slot in the top
+    slotted = cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 50, 25), cv.box([17, 0, 25], [20, 10, 40])])
+    # (planes between the faces: a plane on a horizontal face has no well-defined section)
+    return [("L-bracket", bracket, (1.5, 64.5)), ("bored block", block, (1.5, 49.5)),
+            ("slotted cylinder", slotted, (1.5, 49.5))]
 
 
 def coverage(model, solid, footprint=0.5):
