@@ -81,3 +81,12 @@ def test_a_warm_cache_starts_nothing(monkeypatch):
     monkeypatch.setattr(_warmup, "_indexed", lambda key: True)
     monkeypatch.setattr(_warmup.subprocess, "Popen", lambda *a, **k: pytest.fail("started a compile"))
     assert _warmup.ensure() == 0.0
+
+
+def test_a_missing_input_fails_before_any_compiling(monkeypatch, capsys, tmp_path):
+    from crossview.cli.main import main
+
+    monkeypatch.setenv("CROSSVIEW_WARMUP", "1")
+    monkeypatch.setattr(_warmup, "ensure", lambda quiet=False: pytest.fail("warmed up for a command that cannot run"))
+    assert main(["fuse", str(tmp_path / "missing.toml"), "--planes", "z:0:10:5", "-o", str(tmp_path / "o")]) == 2
+    assert "missing.toml" in capsys.readouterr().err

@@ -30,11 +30,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _inputs_exist(args) -> bool:
+    """Whether every input file the command names exists (the warm-up is for commands that will run)."""
+    from pathlib import Path
+
+    names = []
+    for key in ("inputs", "views", "files"):
+        names += list(getattr(args, key, None) or [])
+    for key in ("scene", "view", "model"):  # (`model`'s MODEL is its output, -o)
+        if isinstance(getattr(args, key, None), str):
+            names.append(getattr(args, key))
+    return all(Path(n).exists() for n in names)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command in _KERNEL_COMMANDS:
+        if args.command in _KERNEL_COMMANDS and _inputs_exist(args):
+            # (a mistyped input fails at once, not after a first run's compiling)
             from ._warmup import ensure
 
             ensure(quiet=getattr(args, "quiet", False))
