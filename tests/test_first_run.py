@@ -35,8 +35,11 @@ def test_the_seed_calls_no_kernel_signature_the_warm_up_lacks():
     called with a type the record lacks would be compiled again at its first call, silently."""
     used = json.loads(subprocess.run([sys.executable, "-c", SEED_RUN], check=True, capture_output=True,
                                      text=True, cwd=ROOT).stdout)
-    assert len(used) >= 15
-    lacking = {k: [s for s in sigs if s not in SIGNATURES.get(k, [])] for k, sigs in used.items()}
+    # (on a cold cache the kernels that others call show their own signatures too; the record
+    # holds what Python calls, and those must all be in it)
+    both = set(SIGNATURES) & set(used)  # (the record also holds what the bunny's scans call)
+    assert len(both) >= 15
+    lacking = {k: [s for s in used[k] if s not in SIGNATURES[k]] for k in both}
     assert {k: v for k, v in lacking.items() if v} == {}, "run python -m crossview.cli._warmup --record"
 
 
@@ -90,3 +93,32 @@ def test_a_missing_input_fails_before_any_compiling(monkeypatch, capsys, tmp_pat
     monkeypatch.setattr(_warmup, "ensure", lambda quiet=False: pytest.fail("warmed up for a command that cannot run"))
     assert main(["fuse", str(tmp_path / "missing.toml"), "--planes", "z:0:10:5", "-o", str(tmp_path / "o")]) == 2
     assert "missing.toml" in capsys.readouterr().err
+
+
+def test_the_kernel_modules_list_is_whole():
+    from crossview import _kernel_cache
+
+    pkg = ROOT / "src" / "crossview"
+    with_kernels = sorted(str(p.relative_to(pkg)) for p in pkg.rglob("*.py") if "@njit" in p.read_text())
+    assert with_kernels == sorted(_kernel_cache.KERNEL_MODULES)
+
+
+def test_a_changed_kernel_source_clears_the_cached_kernels(tmp_path):
+    """numba would keep a caller's cached kernel after an inlined callee's file changed."""
+    from crossview import _kernel_cache
+
+    for rel in _kernel_cache.KERNEL_MODULES:
+        f = tmp_path / rel
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text("# kernels\n")
+        (f.parent / "__pycache__").mkdir(exist_ok=True)
+        (f.parent / "__pycache__" / f"{f.stem}.k-10.py311.nbi").write_bytes(b"index")
+        (f.parent / "__pycache__" / f"{f.stem}.k-10.py311.1.nbc").write_bytes(b"code")
+    other = tmp_path / "sections" / "__pycache__" / "extract.cpython-311.pyc"
+    other.write_bytes(b"pyc")
+    caches = lambda: sorted(tmp_path.rglob("*.nb[ic]"))
+    assert _kernel_cache.guard(tmp_path) and caches() == [] and other.exists()  # no stamp yet: cleared
+    (tmp_path / "sections" / "__pycache__" / "_tracing.k-10.py311.nbi").write_bytes(b"index")
+    assert not _kernel_cache.guard(tmp_path) and len(caches()) == 1  # unchanged sources: kept
+    (tmp_path / "sections" / "_pixels.py").write_text("# kernels, edited\n")
+    assert _kernel_cache.guard(tmp_path) and caches() == []  # an edit elsewhere clears the caller's too

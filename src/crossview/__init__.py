@@ -20,7 +20,13 @@ Public API (see docs/):
   :func:`contours_document`, :func:`read_contours`, :func:`model_points`.
 """
 
+from pathlib import Path as _Path
+
 from ._version import __version__
+from . import _kernel_cache
+
+_kernel_cache.guard(_Path(__file__).parent)  # (before any cached kernel loads)
+
 from .errors import CrossviewError, FileFormatError, GeometryError, InputError, ModelIncompleteError, SceneError
 
 # The rest is imported when first used (PEP 562), as scikit-image does: ``import crossview``
