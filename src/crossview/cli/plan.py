@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from . import command_parser, say
 
 EXAMPLE = """example:
@@ -72,6 +70,8 @@ def register_auto(sub) -> None:
 
 def run_auto(args) -> int:
     import json
+
+    import numpy as np
     import sys
     from pathlib import Path
 
