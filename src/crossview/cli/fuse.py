@@ -89,11 +89,17 @@ def _run(args, written) -> int:
                 written.write(out / name, lambda path, pic=pic: save_png(pic, path))
     mesh = mesh_s = path = None
     if model.complete or args.open:
+        from ..errors import GeometryError
+
         t1 = time.perf_counter()
-        mesh = model.to_mesh(open=not model.complete)
-        path = out / f"model{args.mesh}"
-        written.write(path, lambda p: write_mesh(model, p, open=not model.complete))
-        mesh_s = time.perf_counter() - t1
+        try:
+            mesh = model.to_mesh(open=not model.complete)
+        except GeometryError as exc:  # (the model and the pictures are still worth writing)
+            print(f"crossview fuse: warning: no mesh written: {exc}", file=sys.stderr)
+        else:
+            path = out / f"model{args.mesh}"
+            written.write(path, lambda p: write_mesh(model, p, open=not model.complete))
+            mesh_s = time.perf_counter() - t1
     # the model knows nothing beyond its first and last planes: compare with the solid between them
     exact = volume_between(scene, planes) if scene is not None else None
     report = fuse_report(model, per_view, t_load, mesh, path, mesh_s, exact)
