@@ -9,7 +9,7 @@ SRC = Path(__file__).resolve().parent.parent / "src"
 #: A folder may import the folders of lower rank only (and its own modules).
 RANK = {
     "errors": 0, "limits": 0, "_version": 0,
-    "_files": 1, "_workers": 1, "_kernel_cache": 1, "geometry": 1,
+    "_files": 1, "_workers": 1, "_kernel_cache": 1, "_numbers": 1, "geometry": 1,
     "solids": 2, "sensors": 2,
     "rbuffer": 3, "rangeimage": 3,
     "scene": 4, "sections": 4,

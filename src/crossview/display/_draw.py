@@ -2,20 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from .._numbers import nice
 
 GAP = (220, 30, 30)
 INK = (90, 90, 90)
 #: Pictures are drawn this many times larger and shrunk (antialiased lines and text).
 SUPER = 2
-
-
-def nice(x: float) -> float:
-    """The largest 1, 2 or 5 times a power of ten not above x."""
-    p = 10.0 ** math.floor(math.log10(x))
-    return max(m * p for m in (1.0, 2.0, 5.0) if m * p <= x * (1 + 1e-9))
 
 
 def dashed(draw, p, q, colour, width, dash):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ._draw import GAP, INK, SUPER, dashed, nice
+from .._numbers import nice
+from ._draw import GAP, INK, SUPER, dashed
 
 __all__ = ["plane_picture"]
 
@@ -53,8 +54,7 @@ def plane_picture(model, k: int, size=(700, 600), title: str = "") -> np.ndarray
     plane = model.planes[k]
     curves = model[k]
     gaps = model.gaps(k)
-    to2 = lambda X: np.column_stack([(np.asarray(X) - plane.origin) @ plane.u, (np.asarray(X) - plane.origin) @ plane.v])
-    pts = [c.points2d for c in curves] + [to2([g.start, g.end]) for g in gaps]
+    pts = [c.points2d for c in curves] + [plane.to_2d([g.start, g.end]) for g in gaps]
     units = model.units or ""
     head = f"plane {k}"
     h = getattr(model.planes, "heights", None)
@@ -102,7 +102,7 @@ def plane_picture(model, k: int, size=(700, 600), title: str = "") -> np.ndarray
     draw.text((x1 - 40 * S, y0 + 20 * S), f"u ({units})" if units else "u", fill=INK, font=font)
     draw.text((8 * S, y1 - 2 * S), f"v ({units})" if units else "v", fill=INK, font=font)
     for g in gaps:
-        p, q = screen(to2([g.start, g.end]))
+        p, q = screen(plane.to_2d([g.start, g.end]))
         dashed(draw, p, q, GAP, width=2 * S, dash=5 * S)
         for x, y in (p, q):
             draw.ellipse([x - 2.5 * S, y - 2.5 * S, x + 2.5 * S, y + 2.5 * S], fill=GAP)

@@ -156,8 +156,7 @@ def _csv(model) -> str:
     for k in range(len(model)):
         p = model.planes[k]
         curves = model[k]
-        per = sum(float(np.linalg.norm(np.diff(np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d,
-                                               axis=0), axis=1).sum()) for c in curves)
+        per = sum(c.length for c in curves)
         closed = model.plane_closed(k)
         area = cu = cv_ = None
         cxyz = [None] * 3

@@ -7,15 +7,9 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from .._numbers import nice
+
 PANEL, GUTTER, TOP = 60.0, 14.0, 22.0  # SVG user units (1 = 1 px at 96 dpi)
-
-
-def nice_length(target: float) -> float:
-    """1, 2 or 5 times a power of ten, at most ``target`` (a scale bar's length)."""
-    if not target > 0:
-        return 1.0
-    e = 10.0 ** math.floor(math.log10(target))
-    return max(m * e for m in (1, 2, 5) if m * e <= target)
 
 
 def svg_sheet(model, title: str = "") -> str:
@@ -66,13 +60,12 @@ def svg_sheet(model, title: str = "") -> str:
             out.append(f'<{tag} points="{d}" fill="none" stroke="{colour}" stroke-width="0.4"/>')
         plane = model.planes[k]
         for g in gaps.get(k, []):
-            q = np.array([[np.dot(e - plane.origin, plane.u), np.dot(e - plane.origin, plane.v)] for e in (g.start, g.end)])
-            (a, b), (e, f) = xy(k, q)
+            (a, b), (e, f) = xy(k, plane.to_2d([g.start, g.end]))
             out.append(f'<line x1="{a:.2f}" y1="{b:.2f}" x2="{e:.2f}" y2="{f:.2f}" stroke="red" stroke-width="0.5" '
                        f'stroke-dasharray="1.5,1"><title>gap {g.length:.3g} {escape(units)} '
                        f'({escape(", ".join(g.reasons))})</title></line>')
         out.append("</g>")
-    L = nice_length(extent / 3)
+    L = nice(extent / 3)
     y = H - 16
     out.append(f'<line x1="{GUTTER}" y1="{y}" x2="{GUTTER + L * s:.2f}" y2="{y}" stroke="black" stroke-width="1"/>'
                f'<text x="{GUTTER}" y="{y + 10}" font-size="7">{L:g} {escape(units)}</text>')

@@ -12,6 +12,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from ..errors import GeometryError
+from ..geometry.polyline import signed_area
 
 # where the bridges that join a side's loops sit between the two planes (fractions of the
 # step from the lower plane): apart, so that two sides' bridges never share a position
@@ -28,11 +29,6 @@ class _Loop:
     sign: int = 0  # +1 outer (counter-clockwise), -1 hole
     face: object = None  # shapely: the region the loop bounds directly (closed loops)
     polygon: object = None
-
-
-def _ring_area(xy):
-    x, y = xy[:, 0], xy[:, 1]
-    return 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(y[:-1], x[1:]) + x[-1] * y[0] - y[-1] * x[0])
 
 
 class Stack:
@@ -154,12 +150,13 @@ class Stack:
     def _caps(self, loops, side):
         """Flat faces on the loops' plane over the region they bound (nesting by parity),
         facing ``side`` (+1: along the normal) for outer loops, the other way for holes."""
-        depth = _depths(loops)
+        inside = _containment(loops)  # (the loops went through _nest: their polygons are made)
+        depth = inside.sum(axis=1)
         out = []
         for a, lp in enumerate(loops):
             if depth[a] % 2:
                 continue
-            holes = [h for b, h in enumerate(loops) if depth[b] == depth[a] + 1 and _inside(h, lp)]
+            holes = [h for b, h in enumerate(loops) if depth[b] == depth[a] + 1 and inside[b, a]]
             rings = [lp] + holes
             xy = np.vstack([r.xy for r in rings])
             tri = _triangulate(shapely.Polygon(lp.xy, [h.xy for h in holes]), xy)
@@ -197,7 +194,7 @@ def _nest(loops):
     if not loops:
         return
     for lp in loops:
-        lp.sign = 1 if _ring_area(lp.xy) > 0 else -1
+        lp.sign = 1 if signed_area(lp.xy) > 0 else -1
         lp.polygon = shapely.make_valid(shapely.Polygon(lp.xy))
     inside = _containment(loops)
     for a, lp in enumerate(loops):
@@ -220,17 +217,6 @@ def _containment(loops):
         inside[:, b] = shapely.contains_xy(lp.polygon, probe[:, 0], probe[:, 1]) & (area < area[b])
     np.fill_diagonal(inside, False)
     return inside
-
-
-def _depths(loops):
-    for lp in loops:
-        if lp.polygon is None:
-            lp.polygon = shapely.make_valid(shapely.Polygon(lp.xy))
-    return _containment(loops).sum(axis=1)
-
-
-def _inside(h, lp):
-    return bool(shapely.contains_xy(lp.polygon, *shapely.get_coordinates(shapely.point_on_surface(h.polygon))[0]))
 
 
 def _components(lower_loops, upper_loops, lower, upper):

@@ -40,13 +40,12 @@ def model_data(db, mesh: bool = True) -> dict:
     planes = []
     for k in range(len(model)):
         p = model.planes[k]
-        to2 = lambda X: [float(np.dot(np.asarray(X) - p.origin, p.u)), float(np.dot(np.asarray(X) - p.origin, p.v))]
         label = f"plane {k}" + (f" at {float(heights[k]):g} {units}".rstrip() if heights is not None else "")
         planes.append({
             "origin": _r(p.origin), "u": _r(p.u, 9), "v": _r(p.v, 9), "label": label,
             "closed": model.plane_closed(k), "completeness": model.plane_completeness(k),
             "curves": [{"closed": c.closed, "uv": _r(c.points2d.reshape(-1), 4)} for c in model[k]],
-            "gaps": [{"a": _r(to2(g.start), 4), "b": _r(to2(g.end), 4), "length": g.length,
+            "gaps": [{"a": _r(p.to_2d(g.start), 4), "b": _r(p.to_2d(g.end), 4), "length": g.length,
                       "reasons": list(g.reasons)} for g in gaps.get(k, [])],
         })
     lo, hi = model.bounds if model.num_points else (np.zeros(3), np.ones(3))
