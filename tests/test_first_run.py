@@ -13,20 +13,13 @@ from crossview.cli._kernel_signatures import SIGNATURES
 ROOT = Path(__file__).resolve().parent.parent
 
 SEED_RUN = """
-import json, importlib, pkgutil, numba, crossview as cv
+import json, crossview as cv
+from crossview.cli._warmup import called_signatures
 scene = cv.load_scene(%r)
 model = cv.CrossSectionModel(cv.parse_planes("z:0.25:59.75:0.5"))
 for v in scene.scan():
     model.update(v)
-out = {}
-for info in pkgutil.walk_packages(cv.__path__, "crossview."):
-    if info.name.endswith("__main__"):
-        continue
-    mod = importlib.import_module(info.name)
-    for name, f in vars(mod).items():
-        if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == mod.__name__ and f.signatures:
-            out[mod.__name__ + ":" + name] = [repr(s) for s in f.signatures]
-print(json.dumps(out))
+print(json.dumps(called_signatures()))
 """ % str(ROOT / "examples" / "seed.toml")
 
 

@@ -135,12 +135,27 @@ def _compile(keys) -> None:
             continue
 
 
-def _record() -> None:
-    """Run the seed (and the bunny where present) and write the kernels' signatures."""
+def called_signatures() -> dict:
+    """{"module:kernel": [signature reprs]} of every crossview kernel called in this process so
+    far (what ``--record`` writes, and what tests/test_first_run.py compares with it)."""
     import pkgutil
 
     import numba
 
+    package = Path(__file__).resolve().parents[1]
+    found = {}
+    for info in pkgutil.walk_packages([str(package)], "crossview."):
+        if info.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(info.name)
+        for name, f in sorted(vars(mod).items()):
+            if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == mod.__name__ and f.signatures:
+                found[f"{mod.__name__}:{name}"] = [repr(s) for s in f.signatures]
+    return found
+
+
+def _record() -> None:
+    """Run the seed (and the bunny where present) and write the kernels' signatures."""
     from ..model import CrossSectionModel
     from ..scene import load_scene
     from ..sections import parse_planes
@@ -153,19 +168,12 @@ def _record() -> None:
         model.update(v)
     bunny = root.parent / "shared" / "data" / "stanford-bunny" / "bun.conf"
     if bunny.is_file():
-        from crossview.rangeimage.readers import read_conf
+        from ..rangeimage.readers import read_conf
 
         model = CrossSectionModel(parse_planes("y:0.040:0.180:0.001"))
         for v in read_conf(bunny)[:2]:
             model.update(v)
-    found = {}
-    for info in pkgutil.walk_packages([str(package)], "crossview."):
-        if info.name.endswith("__main__"):
-            continue
-        mod = importlib.import_module(info.name)
-        for name, f in sorted(vars(mod).items()):
-            if isinstance(f, numba.core.registry.CPUDispatcher) and f.__module__ == mod.__name__ and f.signatures:
-                found[f"{mod.__name__}:{name}"] = [repr(s) for s in f.signatures]
+    found = called_signatures()
     lines = ['"""The numba kernels\' signatures a run calls (written by ``python -m crossview.cli._warmup',
              '--record``; read by _warmup.py)."""', "", "SIGNATURES = {"]
     for key, sigs in found.items():
