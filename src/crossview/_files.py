@@ -6,9 +6,10 @@ import errno
 import os
 import re
 import tempfile
+import tomllib
 from pathlib import Path
 
-from .errors import FileFormatError
+from .errors import FileFormatError, InputError
 
 __all__ = ["atomic_write", "check_output", "check_outputs", "output_name", "unique_names",
            "os_error", "Outputs"]
@@ -176,3 +177,22 @@ def _unlink(tmp) -> None:
         pass
 
 
+
+
+def read_toml(path, kind: str, error=InputError) -> dict:
+    """The table of a TOML file of ``kind`` ("scene file", ...), or one line naming the file:
+    not found, not UTF-8, not TOML (``error``), nested too deeply (``error``), unreadable."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileFormatError(f"{p}: {kind} not found")
+    try:
+        with open(p, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{p}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise error(f"{p}: not a {kind} (TOML nested too deeply)") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{p}: not a {kind} (not UTF-8 text)") from None
+    except OSError as exc:
+        raise FileFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None

@@ -25,9 +25,10 @@ def candidates_from_file(path) -> tuple[list, dict]:
     file writes a sensor (``type``, ``rows``, ``cols`` and the field; no position needed).
     ``floor`` and ``standoff`` (optional) are passed to :func:`plan_views` as options.
     """
-    from ..scene import parse_sensor, read_scene_file
+    from .._files import read_toml
+    from ..scene import parse_sensor
 
-    data, _ = read_scene_file(path)
+    data = read_toml(path, "candidates file", SceneError)
     p = Path(path)
     unknown = sorted(set(data) - _KEYS)
     if unknown:

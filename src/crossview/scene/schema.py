@@ -8,13 +8,13 @@ See docs/scene-files.md for the schema.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import FileFormatError, InputError, SceneError
+from .._files import read_toml
+from ..errors import InputError, SceneError
 from ..limits import MAX_NESTING
 from ..geometry import Pose, look_at_rotation, rotation_matrix
 from ..sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice
@@ -116,20 +116,8 @@ class _Table:
 
 
 def read_scene_file(path) -> tuple[dict, Path]:
-    p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(f"{p}: scene file not found")
-    try:
-        with open(p, "rb") as fh:
-            return tomllib.load(fh), p.parent
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{p}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise SceneError(f"{p}: not a scene file (TOML nested too deeply)") from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{p}: not a scene file (not UTF-8 text)") from None
-    except OSError as exc:
-        raise FileFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    """(the file's table, its folder): relative paths in a scene are the file's."""
+    return read_toml(path, "scene file", SceneError), Path(path).parent
 
 
 class SceneParts(NamedTuple):

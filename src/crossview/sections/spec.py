@@ -26,11 +26,11 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from .._files import read_toml
 from ..errors import FileFormatError, InputError
 from ..limits import MAX_PLANES
 from .planes import GuidePlanes, ParallelPlanes, RadialPlanes, check_plane_count
@@ -71,17 +71,7 @@ def parse_planes(spec: str, max_planes: int | None = MAX_PLANES):
         raise InputError(f"planes {spec!r}: expected AXIS:START:STOP:STEP with AXIS one of x, y, z and three numbers")
     if not p.is_file():
         raise FileFormatError(f"{p}: plane family file not found (or give AXIS:START:STOP:STEP)")
-    try:
-        with open(p, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{p}: not a plane family file (not UTF-8 text)") from None
-    except RecursionError:
-        raise InputError(f"{p}: not a plane family file (nested too deeply)") from None
-    except OSError as exc:
-        raise FileFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    data = read_toml(p, "plane family file")
     try:
         return family_from_dict(data, base_dir=p.parent, max_planes=max_planes)
     except InputError as exc:
