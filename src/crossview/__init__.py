@@ -7,7 +7,7 @@ Public API (see docs/):
   :func:`cone`, :func:`torus`, :func:`mesh`, and :func:`union`,
   :func:`difference`, :func:`intersection`;
 - sensors: :class:`Sensor`, :class:`SphericalDevice`, :class:`PinholeDevice`,
-  :class:`NoiseModel`, :class:`Pose`;
+  :class:`TriangulationDevice` (:func:`triangulate`), :class:`NoiseModel`, :class:`Pose`;
 - range images: :class:`RangeImage`, :func:`load_view`;
 - displays: :func:`intensity_image`, :func:`floating_horizon`;
 - cross-sections: :class:`ParallelPlanes`, :class:`GuidePlanes`,
@@ -36,7 +36,8 @@ _LAZY = {
     ".solids": ["Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "mesh", "sphere",
                 "torus", "union"],
     ".scene": ["Scene", "load_scene"],
-    ".sensors": ["GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice"],
+    ".sensors": ["GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice", "TriangulationDevice",
+                 "triangulate"],
     ".rbuffer": ["RBuffer"],
     ".rangeimage": ["RangeImage", "load_view"],
     ".display": ["floating_horizon", "intensity_image"],
@@ -53,7 +54,7 @@ __all__ = [
     "Plane", "Pose", "look_at_rotation", "rotation_matrix",
     "Scene", "Solid", "box", "cone", "cylinder", "difference", "ellipsoid", "intersection", "load_scene", "mesh",
     "sphere", "torus", "union",
-    "GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice",
+    "GridDevice", "NoiseModel", "PinholeDevice", "Sensor", "SphericalDevice", "TriangulationDevice", "triangulate",
     "RBuffer", "RangeImage", "load_view",
     "floating_horizon", "intensity_image",
     "Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",

@@ -41,6 +41,11 @@ class RangeImage:
     incidence : (H, W) float32 or None, radians
         Angle between beam and surface normal (simulations only).
     object_names : tuple of str
+    reasons : (H, W) uint8 or None
+        Why each pixel has or lacks a return, as a code into ``reason_names`` (simulated
+        triangulation sensors: laser shadow, camera occlusion, ...; docs/triangulation.md).
+    reason_names : tuple of str
+        The names of the codes in ``reasons``.
 
     Notes
     -----
@@ -57,11 +62,11 @@ class RangeImage:
     """
 
     __slots__ = ("ranges", "device", "pose", "units", "name", "noise", "max_range",
-                 "object_ids", "incidence", "object_names")
+                 "object_ids", "incidence", "object_names", "reasons", "reason_names")
 
     def __init__(self, ranges, device: DeviceModel, pose: Pose, units: str = "mm", name: str = "view",
                  noise: NoiseModel | None = None, max_range: float = math.inf,
-                 object_ids=None, incidence=None, object_names=()):
+                 object_ids=None, incidence=None, object_names=(), reasons=None, reason_names=()):
         r = np.asarray(ranges)
         if r.ndim != 2:
             raise InputError(f"ranges: expected a 2-D array, got shape {r.shape}")
@@ -91,6 +96,11 @@ class RangeImage:
         self.object_ids = self._channel(object_ids, np.int16, "object_ids")
         self.incidence = self._channel(incidence, np.float32, "incidence")
         self.object_names = tuple(str(n) for n in object_names)
+        self.reason_names = tuple(str(n) for n in reason_names)
+        self.reasons = self._channel(reasons, np.uint8, "reasons")
+        if self.reasons is not None and self.reasons.size and int(self.reasons.max()) >= len(self.reason_names):
+            raise InputError(f"reasons: code {int(self.reasons.max())} has no name (reason_names has "
+                             f"{len(self.reason_names)})")
 
     def _channel(self, a, dtype, name):
         if a is None:
@@ -270,7 +280,7 @@ class RangeImage:
     def with_ranges(self, ranges) -> "RangeImage":
         """A copy with other ranges (same device, pose and metadata)."""
         return RangeImage(ranges, self.device, self.pose, self.units, self.name, self.noise, self.max_range,
-                          self.object_ids, self.incidence, self.object_names)
+                          self.object_ids, self.incidence, self.object_names, self.reasons, self.reason_names)
 
     # -- files ----------------------------------------------------------------
     def save(self, path) -> None:
@@ -295,7 +305,8 @@ class RangeImage:
         return (same(self.ranges, other.ranges) and self.device == other.device and self.pose == other.pose
                 and self.units == other.units and self.name == other.name and self.noise == other.noise
                 and self.max_range == other.max_range and same(self.object_ids, other.object_ids)
-                and same(self.incidence, other.incidence) and self.object_names == other.object_names)
+                and same(self.incidence, other.incidence) and self.object_names == other.object_names
+                and same(self.reasons, other.reasons) and self.reason_names == other.reason_names)
 
     __hash__ = None
 

@@ -47,6 +47,7 @@ def _meta(view: "RangeImage") -> dict:
         "max_range": None if math.isinf(view.max_range) else view.max_range,
         "noise": None if view.noise is None else view.noise.to_dict(),
         "object_names": list(view.object_names),
+        **({"reason_names": list(view.reason_names)} if view.reasons is not None else {}),
     }
 
 
@@ -57,6 +58,8 @@ def view_arrays(view: "RangeImage") -> dict:
         arrays["object_ids"] = view.object_ids
     if view.incidence is not None:
         arrays["incidence"] = view.incidence
+    if view.reasons is not None:
+        arrays["reasons"] = view.reasons
     if view.device.type == "grid":  # (float32: the device keeps its directions to float32 precision)
         arrays["directions"] = view.device.directions().astype(np.float32)
     return arrays
@@ -108,12 +111,13 @@ def read_npz(source, p) -> dict:
             names = set(f.files)
             if "meta" not in names or "ranges" not in names:
                 raise FileFormatError(f"{p}: not a crossview range image (no 'meta' or 'ranges' array)")
-            for name in names & {"ranges", "directions", "object_ids", "incidence"}:
+            for name in names & {"ranges", "directions", "object_ids", "incidence", "reasons"}:
                 _check_member(f, name, p)  # from the headers, before any array is read
             meta = json.loads(str(f["meta"]))
             ranges = f["ranges"]
             object_ids = f["object_ids"] if "object_ids" in names else None
             incidence = f["incidence"] if "incidence" in names else None
+            reasons = f["reasons"] if "reasons" in names else None
             directions = f["directions"] if "directions" in names else None
     except FileFormatError:
         raise
@@ -137,6 +141,8 @@ def read_npz(source, p) -> dict:
             "object_ids": object_ids,
             "incidence": incidence,
             "object_names": meta.get("object_names", ()),
+            "reasons": reasons,
+            "reason_names": meta.get("reason_names", ()),
         }
     except KeyError as exc:
         raise FileFormatError(f"{p}: meta lacks key {exc.args[0]!r}") from None

@@ -107,6 +107,7 @@ class RBuffer:
         self._normals = np.ascontiguousarray(n)
         self._offsets = np.einsum("ij,ij->i", n, V[F[:, 0]])
         self._face_object = np.concatenate(owner)
+        self._bounds = np.stack([V.min(axis=0), V.max(axis=0)])
         if len(hulls) > _MAX_HULLS:  # many small objects: one hull for all keeps culling cheap
             hulls = [_hull_vertices(np.vstack(hulls))]
         self._hulls = hulls
@@ -152,6 +153,87 @@ class RBuffer:
                 work(c)
         shape = device.shape
         return RBufferResult(ranges.reshape(shape), ids.reshape(shape), inc.reshape(shape))
+
+
+    # -- rays that are not a device's beams (the triangulation sensor's) ----------------------
+    def first_hits(self, origins, directions, reach=None):
+        """The nearest hit along each ray: ``(t, face)``.
+
+        Parameters
+        ----------
+        origins, directions : (N, 3) float, scene units, modeling frame
+            Directions need not be unit; ``t`` is in units of their length.
+        reach : (N,) float or None
+            Hits at or beyond it are misses (default: none).
+
+        Returns
+        -------
+        t : (N,) float64; NaN = no hit
+            Solved again in float64 against the hit triangle's plane, as :meth:`cast` does.
+        face : (N,) int64; -1 = no hit
+            Index into :attr:`face_normals` and :attr:`face_objects`.
+        """
+        o = np.ascontiguousarray(origins, np.float64).reshape(-1, 3)
+        d = np.ascontiguousarray(directions, np.float64).reshape(-1, 3)
+        n = len(o)
+        t = np.full(n, np.nan)
+        face = np.full(n, -1, np.int64)
+        if n == 0:
+            return t, face
+        prim = np.empty(n, np.int64)
+        for s in range(0, n, _CHUNK * 8):
+            prim[s:s + _CHUNK * 8] = self._scene.run(o[s:s + _CHUNK * 8].astype(np.float32),
+                                                     d[s:s + _CHUNK * 8].astype(np.float32))
+        hit = prim >= 0
+        f = prim[hit]
+        nd = np.einsum("ij,ij->i", self._normals[f], d[hit])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tt = (self._offsets[f] - np.einsum("ij,ij->i", self._normals[f], o[hit])) / nd
+        ok = np.isfinite(tt) & (tt > 0)
+        if reach is not None:
+            ok &= tt < np.broadcast_to(np.asarray(reach, np.float64), (n,))[hit]
+        idx = np.flatnonzero(hit)[ok]
+        t[idx] = tt[ok]
+        face[idx] = f[ok]
+        return t, face
+
+    def blocked(self, origins, targets, margin: float):
+        """(N,) bool: True where a surface lies on the segment from each origin to its target,
+        stopping ``margin`` (scene units) short of both ends (a point on a surface does not
+        hide itself)."""
+        o = np.ascontiguousarray(origins, np.float64).reshape(-1, 3)
+        q = np.ascontiguousarray(targets, np.float64).reshape(-1, 3)
+        v = q - o
+        length = np.linalg.norm(v, axis=1)
+        out = np.zeros(len(o), bool)
+        live = length > 2 * margin
+        if not live.any():
+            return out
+        u = v[live] / length[live, None]
+        start = (o[live] + margin * u).astype(np.float32)
+        res = self._scene.run(start, u.astype(np.float32), query="OCCLUDED",
+                              dists=(length[live] - 2 * margin).astype(np.float32))
+        out[live] = np.asarray(res) >= 0
+        return out
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        """(F, 3) float64 unit outward normals of the scene's triangles (read-only)."""
+        a = self._normals.view()
+        a.flags.writeable = False
+        return a
+
+    @property
+    def face_objects(self) -> np.ndarray:
+        """(F,) int16: the object index of each triangle."""
+        a = self._face_object.view()
+        a.flags.writeable = False
+        return a
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64: the scene's axis-aligned box, modeling frame."""
+        return self._bounds.copy()
 
 
 #: Beams are culled a tile of _TILE x _TILE at a time before one by one.

@@ -9,7 +9,8 @@ from typing import Callable
 from ..errors import InputError
 from ..rangeimage import RangeImage
 from ..rbuffer import RBuffer
-from ..sensors import Sensor, apply_noise
+from ..rbuffer.triangulation import stripe_frames, sweep
+from ..sensors import REASONS, Sensor, TriangulationDevice, apply_noise
 from .schema import UNITS, parse_scene, read_scene_file
 from ..solids import Solid, union
 
@@ -73,6 +74,8 @@ class Scene:
 
     def scan_sensor(self, sensor: Sensor) -> RangeImage:
         """Simulate one range image of this scene from ``sensor``."""
+        if isinstance(sensor.device, TriangulationDevice):
+            return self._sweep(sensor)
         hit = self.rbuffer.cast(sensor.device, sensor.pose, sensor.max_range)
         ranges = hit.ranges
         if sensor.noise is not None and not sensor.noise.is_zero:
@@ -80,6 +83,23 @@ class Scene:
         return RangeImage(ranges, sensor.device, sensor.pose, units=self.units, name=sensor.name,
                           noise=sensor.noise, max_range=sensor.max_range, object_ids=hit.object_ids,
                           incidence=hit.incidence, object_names=[n for n, _ in self.objects])
+
+    def _sweep(self, sensor: Sensor) -> RangeImage:
+        """A triangulation sensor's range image: grid (mirror step, camera row), the camera rays
+        through the stripe as a GridDevice, the reason of every missing element kept."""
+        res = sweep(self.rbuffer, sensor.device, sensor.pose, sensor.max_range)
+        return RangeImage.from_points(res.points, sensor.pose, units=self.units, name=sensor.name,
+                                      max_range=sensor.max_range, object_ids=res.object_ids,
+                                      object_names=[n for n, _ in self.objects], reasons=res.reasons,
+                                      reason_names=REASONS)
+
+    def stripe_frames(self, sensor: Sensor | str, step: int):
+        """A triangulation sensor's two camera frames at mirror ``step``, without and with the
+        laser: (image_rows, image_cols) uint8 each (see :func:`crossview.rbuffer.stripe_frames`)."""
+        s = self.sensor(sensor) if isinstance(sensor, str) else sensor
+        if not isinstance(s.device, TriangulationDevice):
+            raise InputError(f"sensor {s.name}: stripe frames need a triangulation sensor, not {s.device.type}")
+        return stripe_frames(self.rbuffer, s.device, s.pose, step)
 
     def scan(self, progress: Callable[[int, int], None] | None = None) -> list[RangeImage]:
         """One RangeImage per sensor, in file order."""

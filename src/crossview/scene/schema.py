@@ -17,14 +17,14 @@ from .._files import read_toml
 from ..errors import InputError, SceneError
 from ..limits import MAX_NESTING
 from ..geometry import Pose, look_at_rotation, rotation_matrix
-from ..sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice
+from ..sensors import NoiseModel, PinholeDevice, Sensor, SphericalDevice, TriangulationDevice
 from .. import solids as S
 
 __all__ = ["SceneParts", "parse_scene", "read_scene_file", "UNITS", "SHAPES", "SENSOR_TYPES"]
 
 UNITS = ("um", "mm", "cm", "m", "in", "ft")
 BOOLEANS = ("union", "difference", "intersection")
-SENSOR_TYPES = ("spherical", "pinhole")
+SENSOR_TYPES = ("spherical", "pinhole", "triangulation")
 
 _TRANSFORM_KEYS = ("rotation", "translation", "scale")
 # Per shape: required keys, optional keys (besides name, shape, transforms, tessellation).
@@ -352,8 +352,9 @@ def _build_sensor(raw, where: str) -> Sensor:
     name = t.string("name", required=True)
     t.where = f"{where} {name!r}"
     kind = t.string("type", required=True, choices=SENSOR_TYPES)
-    rows = t.integer("rows", required=True, positive=True)
-    cols = t.integer("cols", required=True, positive=True)
+    if kind != "triangulation":
+        rows = t.integer("rows", required=True, positive=True)
+        cols = t.integer("cols", required=True, positive=True)
     position = t.vector("position", required=True)
     try:
         if t.has("rotation"):
@@ -366,11 +367,16 @@ def _build_sensor(raw, where: str) -> Sensor:
             R = look_at_rotation(position, look, up)
         if kind == "spherical":
             device = SphericalDevice(rows, cols, _pair(t, "alpha"), _pair(t, "beta"))
-        else:
+        elif kind == "pinhole":
             device = _pinhole(t, rows, cols)
+        else:
+            device = _triangulation(t)
         max_range = t.number("max_range", positive=True)
         max_range = math.inf if max_range is None else max_range
         noise = None
+        if t.has("noise") and kind == "triangulation":
+            raise SceneError(f"{t.key('noise')}: a triangulation sensor's noise is its camera's "
+                             f"(camera_noise, in grey levels), not a range noise table")
         if t.has("noise"):
             nt = _Table(t.get("noise"), t.key("noise"))
             names = NoiseModel.__dataclass_fields__
@@ -388,6 +394,31 @@ def _build_sensor(raw, where: str) -> Sensor:
 
 def _pair(t: _Table, k: str):
     return t.vector(k, n=2, required=True)
+
+
+def _triangulation(t: _Table) -> TriangulationDevice:
+    """The laser-stripe sensor's keys (docs/scene-files.md, docs/triangulation.md)."""
+    args = {"steps": t.integer("steps", required=True, positive=True), "theta": _pair(t, "theta"),
+            "baseline": t.number("baseline", required=True),
+            "focal_length": t.number("focal_length", required=True, positive=True),
+            "image_rows": t.integer("image_rows", required=True, positive=True),
+            "image_cols": t.integer("image_cols", required=True, positive=True),
+            "aspect_ratio_x": t.number("aspect_ratio_x", required=True, positive=True),
+            "aspect_ratio_y": t.number("aspect_ratio_y", required=True, positive=True)}
+    for k in ("offset", "cx", "cy"):
+        if t.has(k):
+            args[k] = t.number(k)
+    if t.has("mode"):
+        args["mode"] = t.string("mode", choices=("image", "geometric"))
+    for k in ("stripe_width",):
+        if t.has(k):
+            args[k] = t.number(k, positive=True)
+    for k in ("laser_power", "ambient", "camera_noise", "threshold"):
+        if t.has(k):
+            args[k] = t.number(k, nonneg=True)
+    if t.has("seed"):
+        args["seed"] = t.integer("seed")
+    return TriangulationDevice(**args)
 
 
 def _pinhole(t: _Table, rows: int, cols: int) -> PinholeDevice:
