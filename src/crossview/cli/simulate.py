@@ -25,7 +25,8 @@ def register(sub) -> None:
     p.add_argument("scene", metavar="SCENE.toml", help="scene file (see docs/scene-files.md)")
     p.add_argument("-o", "--output", metavar="DIR", required=True, help="output folder (created if missing)")
     p.add_argument("--figures", action="store_true",
-                   help="also write intensity (plain and equalized) and floating-horizon pictures")
+                   help="also write intensity (plain and equalized) and floating-horizon pictures, and for a "
+                        "triangulation sensor its camera's frames at the middle mirror step (NAME-stripe.png)")
     p.add_argument("--ply", action="store_true", help="also write each view as a PLY range grid")
     p.add_argument("--png16", action="store_true", help="also write each view's ranges as a 16-bit PNG")
     p.set_defaults(run=run)
@@ -38,6 +39,7 @@ def run(args) -> int:
     from .._files import Outputs, check_output, unique_names
     from ..display import floating_horizon, intensity_figure, save_png
     from ..scene import load_scene
+    from ..sensors import TriangulationDevice
 
     t0 = time.perf_counter()
     scene = load_scene(args.scene)
@@ -52,6 +54,7 @@ def run(args) -> int:
             names = [f"{stem}.npz"] + ([f"{stem}.ply"] if args.ply else []) + ([f"{stem}-range16.png"] if args.png16 else [])
             if args.figures:
                 names += [f"{stem}-intensity.png", f"{stem}-intensity-eq.png", f"{stem}-horizon.png"]
+                names += [f"{stem}-stripe.png"] if _is_triangulation(scene, stem, stems) else []
             for n in names:
                 check_output(out / n, [args.scene])
         blind = []
@@ -75,6 +78,9 @@ def run(args) -> int:
                                           view, equalize=True, title=f"{view.name}: histogram-equalized")),
                                       (f"{stem}-horizon.png", floating_horizon(view.ranges))):
                     written.write(out / name, lambda path, picture=picture: save_png(picture, path))
+                if isinstance(sensor.device, TriangulationDevice):
+                    frames = np.hstack(scene.stripe_frames(sensor, sensor.device.steps // 2))
+                    written.write(out / f"{stem}-stripe.png", lambda path, picture=frames: save_png(picture, path))
     renamed = [(s.name, stem) for s, stem in zip(scene.sensors, stems) if s.name != stem]
     for name, stem in renamed:
         print(f"crossview simulate: sensor {name!r} written as {stem}.npz", file=sys.stderr)
@@ -85,3 +91,7 @@ def run(args) -> int:
                          for s, stem in zip(scene.sensors, stems)], "seconds": round(seconds, 3)},
         f"{len(scene.sensors)} views of {args.scene} written to {out}/ in {seconds:.2f} s{note}")
     return 0
+
+
+def _is_triangulation(scene, stem, stems) -> bool:
+    return scene.sensors[stems.index(stem)].device.type == "triangulation"

@@ -6,10 +6,14 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["intensity_image", "NO_RETURN_COLOUR"]
+__all__ = ["intensity_image", "NO_RETURN_COLOUR", "REASON_COLOURS"]
 
 #: Colour of pixels without a return (dark blue, so it is never read as "far").
 NO_RETURN_COLOUR = (20, 30, 90)
+#: Colours of the missing pixels of a view that says why they are missing (``view.reasons``,
+#: a simulated triangulation sensor's): none of them grey, so none is read as a range.
+REASON_COLOURS = {"laser_shadow": (235, 140, 20), "camera_occlusion": (40, 170, 210),
+                  "shadow_and_occlusion": (200, 40, 60), "undetected": (215, 205, 40)}
 
 
 def intensity_image(ranges, equalize: bool = False, no_return=NO_RETURN_COLOUR) -> np.ndarray:
@@ -84,11 +88,23 @@ def intensity_figure(view, equalize: bool = False, title: str | None = None) -> 
 
     r = np.asarray(view.ranges, np.float64)
     pic = intensity_image(r, equalize=equalize)
+    keys = [("no return", NO_RETURN_COLOUR)]
+    reasons = getattr(view, "reasons", None)
+    if reasons is not None:
+        keys = [("no surface", NO_RETURN_COLOUR)]
+        missing = ~np.isfinite(r)
+        for code, name in enumerate(view.reason_names):
+            colour = REASON_COLOURS.get(name)
+            hit = missing & (reasons == code)
+            if colour is not None and hit.any():
+                pic[hit] = colour
+                keys.append((name.replace("_", " "), colour))
     zoom = max(1, int(np.ceil(320 / pic.shape[1])))
     pic = np.repeat(np.repeat(pic, zoom, axis=0), zoom, axis=1)
     h, w = pic.shape[:2]
     pad_top, bar_w, side = 22, 14, 90
-    H, W = max(h + pad_top + 8, 200), w + side + 16
+    side = 90 if len(keys) == 1 else 150
+    H, W = max(h + pad_top + 8, 200) + 16 * (len(keys) - 1), w + side + 16
     img = Image.new("RGB", (W, H), (255, 255, 255))
     img.paste(Image.fromarray(pic), (8, pad_top))
     draw = ImageDraw.Draw(img)
@@ -98,7 +114,7 @@ def intensity_figure(view, equalize: bool = False, title: str | None = None) -> 
     draw.text((8, 4), name, fill=INK, font=font)
     valid = np.isfinite(r)
     x0 = w + 18
-    top, bottom = pad_top, pad_top + min(h, H - pad_top - 40)
+    top, bottom = pad_top, pad_top + min(h, H - pad_top - 24 - 16 * len(keys))
     if valid.any():
         lo, hi = float(r[valid].min()), float(r[valid].max())
         # the bar: row t (0 at the top) is the grey of the range at t of the way from the nearest
@@ -114,6 +130,8 @@ def intensity_figure(view, equalize: bool = False, title: str | None = None) -> 
             draw.line([(x0 + bar_w, y), (x0 + bar_w + 3, y)], fill=INK)
             draw.text((x0 + bar_w + 5, y - 6), f"{value:.4g}", fill=INK, font=font)
         draw.text((x0, bottom + 4), f"range ({units})" if units else "range", fill=INK, font=font)
-    draw.rectangle([x0, bottom + 20, x0 + bar_w, bottom + 30], fill=NO_RETURN_COLOUR, outline=INK)
-    draw.text((x0 + bar_w + 5, bottom + 19), "no return", fill=INK, font=font)
+    for k, (label, colour) in enumerate(keys):
+        y = bottom + 20 + 16 * k
+        draw.rectangle([x0, y, x0 + bar_w, y + 10], fill=colour, outline=INK)
+        draw.text((x0 + bar_w + 5, y - 1), label, fill=INK, font=font)
     return np.asarray(img)

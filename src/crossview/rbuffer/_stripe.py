@@ -78,15 +78,27 @@ def laser_frame(V, G, E, ambient, sigma, seed, frame, nx, nz, h, dx, dz, mx, mz,
 
 
 @njit(cache=True, inline="always")
-def _peak(row, a, b):
-    """Sub-pixel position of the stripe in row[a:b] (one run above the threshold): a Gaussian
-    through the brightest pixel and its two neighbours (exact for a sampled Gaussian profile,
-    and blind to where the threshold cut the run's tails); the run's centre of mass where a
-    neighbour is not brighter than zero."""
+def _peak(row, a, b, skew):
+    """Sub-pixel position of the stripe in row[a:b] (one run above the threshold), or NaN.
+
+    A Gaussian through the brightest pixel and its two neighbours (exact for a sampled
+    Gaussian profile, and blind to where the threshold cut the run's tails). A run whose
+    brightest pixel is one of its ends (a profile cut short: by a shadow's edge, by the
+    surface's) or whose centre of mass lies more than ``skew`` pixels from the peak (a stripe
+    broken over an edge, or two stripes run together) is not one whole stripe on one surface:
+    NaN, as a sensor that checks its peaks reports it."""
     m = a
-    for j in range(a + 1, b):
+    wsum = 0.0
+    jsum = 0.0
+    for j in range(a, b):
         if row[j] > row[m]:
             m = j
+        wsum += row[j]
+        jsum += row[j] * j
+    if m == a or m == b - 1:
+        return np.nan
+    centre = jsum / wsum
+    peak = centre
     if m > 0 and m + 1 < row.shape[0]:
         l, c, r = row[m - 1], row[m], row[m + 1]
         if l > 0.0 and r > 0.0:
@@ -95,24 +107,22 @@ def _peak(row, a, b):
             if den < 0.0:
                 off = 0.5 * (ll - lr) / den
                 if -1.0 < off < 1.0:
-                    return m + off
-    wsum = 0.0
-    jsum = 0.0
-    for j in range(a, b):
-        wsum += row[j]
-        jsum += row[j] * j
-    return jsum / wsum
+                    peak = m + off
+    return peak if abs(peak - centre) <= skew else np.nan
 
 
 @njit(cache=True, parallel=True)
-def sweep_columns(V, G, E, ambient, background, sigma, seed, thetas, B, b, f, px, cx, k2, threshold, min_run):
+def sweep_columns(V, G, E, ambient, background, sigma, seed, thetas, B, b, f, px, cx, k2, threshold, min_run,
+                  skew, dark_skip):
     """Per mirror step and camera row, the stripe's column at sub-pixel precision (NaN: none).
 
     Each step's frame is made with its own noise, the frame without laser subtracted, the
     difference thresholded and scanned along the row: runs of at least ``min_run`` pixels are
     the stripe's candidates, each located by :func:`_peak`; where a row holds several (the
     sheet lighting two surfaces the camera sees on one row), the one nearest the camera is
-    kept (the r-buffer's rule)."""
+    kept (the r-buffer's rule). With ``dark_skip`` a pixel the laser does not reach is taken
+    as below the threshold without drawing its noise (the caller sets it where the noise of
+    two frames would exceed the threshold with a chance under 1e-15)."""
     H, W = E.shape
     K = thetas.shape[0]
     out = np.full((K, H), np.nan)
@@ -125,6 +135,9 @@ def sweep_columns(V, G, E, ambient, background, sigma, seed, thetas, B, b, f, px
         for i in range(H):
             for j in range(W):
                 lit = _laser_value(V, G, E, i, j, nx, nz, h, dx, dz, B, b, k2)
+                if dark_skip and lit == 0.0:
+                    row[j] = 0.0
+                    continue
                 row[j] = _grey(ambient[i, j] + lit + sigma * _normal(seed, k, i * W + j)) - background[i, j]
             best = np.inf
             j = 0
@@ -136,7 +149,9 @@ def sweep_columns(V, G, E, ambient, background, sigma, seed, thetas, B, b, f, px
                 while j < W and row[j] > threshold:
                     j += 1
                 if j - a >= min_run:
-                    c = _peak(row, a, j)
+                    c = _peak(row, a, j, skew)
+                    if c != c:
+                        continue
                     phi = math.atan2((c - cx) * px, f)
                     s = math.sin(th + phi)
                     S = h / s if s != 0.0 else -1.0

@@ -10,6 +10,7 @@ between it and the optical centre), the nearest to the camera where several are.
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -22,12 +23,15 @@ from .raycast import RBuffer
 
 __all__ = ["SweepResult", "sweep", "stripe_frames"]
 
-MEASURED, LASER_SHADOW, CAMERA_OCCLUSION, NO_SURFACE, UNDETECTED = range(len(REASONS))
+MEASURED, LASER_SHADOW, CAMERA_OCCLUSION, BOTH, NO_SURFACE, UNDETECTED = range(len(REASONS))
 #: Surface points looked for along one stripe line (a line crossing more surfaces than this
 #: in the camera's field keeps the first ones).
 _MAX_HITS = 16
 #: A run of stripe pixels shorter than this is noise, not stripe (image mode).
 _MIN_RUN = 2
+#: Pixels between a run's peak and its centre of mass beyond which it is not one stripe on one
+#: surface (image mode; a symmetric profile has them together, whatever the threshold cut).
+_SKEW = 0.2
 
 
 class SweepResult(NamedTuple):
@@ -139,7 +143,8 @@ def _geometric(rbuffer, dev, pose, max_range):
     any_lit_hidden[e[lit & ~seen & near]] = True
     any_seen_unlit[e[seen & ~lit & near]] = True
     reasons[any_seen_unlit] = LASER_SHADOW
-    reasons[any_lit_hidden] = CAMERA_OCCLUSION  # (both kinds on one line: the camera's, documented)
+    reasons[any_lit_hidden] = CAMERA_OCCLUSION
+    reasons[any_seen_unlit & any_lit_hidden] = BOTH
     reasons[e[pick]] = MEASURED
     return SweepResult(points.reshape(K, H, 3), reasons.reshape(K, H), ids.reshape(K, H))
 
@@ -218,11 +223,20 @@ def _camera_surface(rbuffer, dev, pose):
 
 def _image_columns(rbuffer, dev, pose, max_range):
     V, G, E, A = _camera_surface(rbuffer, dev, pose)
+    z = V[..., 2][np.isfinite(V[..., 2])]
+    if len(z):
+        width = dev.stripe_width * dev.focal_length / (float(np.median(z)) * dev.aspect_ratio_x)
+        if width < 2.5:
+            warnings.warn(f"stripe_width: {dev.stripe_width:g} is {width:.1f} pixels wide in the image at the "
+                          f"scene's median depth; a stripe narrower than 2.5 pixels is often lost (runs under "
+                          f"{_MIN_RUN} pixels are taken for noise)", stacklevel=3)
     V = np.ascontiguousarray(np.nan_to_num(V, nan=0.0))
     bg = _stripe.background_frame(A, dev.camera_noise, dev.seed, dev.steps)
     return _stripe.sweep_columns(V, G, E, A, bg, dev.camera_noise, dev.seed, stripe_angle(dev, np.arange(dev.steps)),
                                  dev.baseline, dev.offset, dev.focal_length, dev.aspect_ratio_x, dev.cx,
-                                 8.0 / dev.stripe_width ** 2, dev.threshold, _MIN_RUN)
+                                 8.0 / dev.stripe_width ** 2, dev.threshold, _MIN_RUN, _SKEW,
+                                 # the difference of two frames' noise: sigma sqrt(2); past 8 of those, < 1e-15
+                                 dev.threshold >= 8 * np.sqrt(2) * dev.camera_noise)
 
 
 def stripe_frames(rbuffer: RBuffer, device: TriangulationDevice, pose: Pose, step: int):

@@ -25,7 +25,7 @@ __all__ = ["TriangulationDevice", "REASONS", "MODES", "stripe_angle", "image_pla
            "stripe_range", "triangulate", "project"]
 
 #: Why a grid element has no point, per code (the range image's ``reasons``; docs/triangulation.md).
-REASONS = ("measured", "laser_shadow", "camera_occlusion", "no_surface", "undetected")
+REASONS = ("measured", "laser_shadow", "camera_occlusion", "shadow_and_occlusion", "no_surface", "undetected")
 #: Simulation modes: the camera's images (the physical path) or rays only (the fast path).
 MODES = ("image", "geometric")
 
