@@ -253,7 +253,28 @@ def stripe_range(dev: TriangulationDevice, theta_deg, phi):
 def triangulate(dev: TriangulationDevice, step, col, row) -> np.ndarray:
     """(..., 3) float64 sensor-frame points of the stripe seen at image position (col, row)
     while the mirror is at ``step``: equations 11.1-11.8, then x = S sin phi, z = S cos phi,
-    y = z y_plane / f. NaN where the camera ray and the light plane do not meet in front."""
+    y = z y_plane / f. NaN where the camera ray and the light plane do not meet in front.
+
+    Parameters
+    ----------
+    dev : TriangulationDevice
+    step, col, row : float or array, broadcast together
+        Mirror step (fractional steps allowed), the stripe's column at sub-pixel precision
+        and the camera row, pixels (pixel centres at whole numbers).
+
+    Returns
+    -------
+    (..., 3) float64, units, sensor (camera) frame
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> dev = cv.TriangulationDevice(steps=2, theta=(30, 50), baseline=100, focal_length=10,
+    ...                              image_rows=3, image_cols=5, aspect_ratio_x=0.1, aspect_ratio_y=0.1)
+    >>> p = cv.triangulate(dev, 0, 2, 1)  # theta = 35 deg, the optical axis: z = B / tan(35 deg)
+    >>> round(float(p[2]), 3)
+    142.815
+    """
     x_plane, y_plane = image_plane(dev, col, row)
     phi = column_angle(dev, x_plane)
     S = stripe_range(dev, np.degrees(stripe_angle(dev, step)), phi)
