@@ -35,8 +35,10 @@ def _post_scene():
 
 
 def _shadow_scene():
-    """The post scene and a wall beside the post: more of both kinds of missing data."""
-    return cv.Scene(list(_post_scene().objects) + [("wall", cv.box([40, 40, 20], [8, 60, 40]))], [])
+    """The floor, the post and a wall beside it: both kinds of missing data, on few triangles
+    (the independent ray caster tries every ray on every triangle)."""
+    floor, post, _ = _post_scene().objects
+    return cv.Scene([floor, post, ("wall", cv.box([40, 40, 20], [8, 60, 40]))], [])
 
 
 # -- the equations -------------------------------------------------------------------------
@@ -101,14 +103,15 @@ def test_points_against_the_exact_surface(mode):
 def test_image_mode_agrees_with_the_geometric_mode():
     """The same sweep both ways: the same elements measured but for the undetected ones (a
     stripe cut by an edge, a shadow or the image's border, or too thin in the image where the
-    floor is seen at grazing angles: 4% here), and the points within the image mode's
+    floor is seen at grazing angles: 1.5% here), a few more measured by the image mode (the
+    sheet's tails past a shadow's edge: 0.5%), and the points within the image mode's
     precision of each other."""
     scene = _post_scene()
     geo = scene.scan_sensor(cv.Sensor("t", _device(), POSE))
     img = scene.scan_sensor(cv.Sensor("t", _device(mode="image"), POSE))
     both = geo.valid & img.valid
     assert both.sum() >= 0.95 * geo.valid.sum()
-    assert (img.valid & ~geo.valid).sum() <= 0.005 * geo.valid.sum()
+    assert (img.valid & ~geo.valid).sum() <= 0.01 * geo.valid.sum()
     gap = np.linalg.norm(geo.points()[both] - img.points()[both], axis=-1)
     footprint = geo.points()[both][:, 2] * 0.08 / 12.0
     assert np.median(gap / footprint) < 0.1
@@ -146,10 +149,11 @@ def _moller_trumbore(o, d, tri):
 
 
 def _independent_reasons(scene, dev, pose):
-    """Per element: (laser shadow, camera occlusion) flags from first principles. The element's
-    line is where the light plane meets the camera row's plane; the surface points on it seen
-    by the camera (inside the image, nothing on the segment to the optical centre) and lit
-    (nothing on the segment to the laser) are classified as docs/triangulation.md says."""
+    """Per element: (measured, laser shadow, camera occlusion) from first principles. The
+    element's line is where the light plane meets the camera row's plane; the surface points on
+    it seen by the camera (inside the image, nothing on the segment to the optical centre) and
+    lit (nothing on the segment to the laser, ahead of the mirror) are classified as
+    docs/triangulation.md says."""
     tri = np.concatenate([pose.apply_inverse(s.triangles()[0])[s.triangles()[1]] for _, s in scene.objects])
     K, H = dev.steps, dev.image_rows
     shadow = np.zeros((K, H), bool)
@@ -158,45 +162,50 @@ def _independent_reasons(scene, dev, pose):
     M = np.array([dev.baseline, 0.0, dev.offset])
     lo = (-0.5 - dev.cx) * dev.aspect_ratio_x / dev.focal_length
     hi = (dev.image_cols - 0.5 - dev.cx) * dev.aspect_ratio_x / dev.focal_length
+
+    def clear(a, q):  # no triangle crosses the segment a -> q short of its ends
+        v = q - a
+        L = np.linalg.norm(v, axis=1)
+        tt = _moller_trumbore(a, v / L[:, None], tri)
+        return ~((tt > 1e-4) & (tt < L[:, None] - 1e-4)).any(axis=1)
+
+    yp = (np.arange(H) - dev.cy) * dev.aspect_ratio_y
+    m = np.stack([np.zeros(H), np.full(H, dev.focal_length), -yp], axis=1)
     for k in range(K):
         th = np.radians(dev.theta[0] + (k + 0.5) * (dev.theta[1] - dev.theta[0]) / K)
         n = np.array([np.cos(th), 0.0, np.sin(th)])
-        yp = (np.arange(H) - dev.cy) * dev.aspect_ratio_y
-        m = np.stack([np.zeros(H), np.full(H, dev.focal_length), -yp], axis=1)
         u = np.cross(n, m)
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         X0 = np.array([np.linalg.lstsq(np.stack([n, mi]), [n @ M, 0.0], rcond=None)[0] for mi in m])
         o = X0 - 2000.0 * u
         t = _moller_trumbore(o, u, tri)
-        for i in range(H):
-            ts = np.unique(np.round(t[i][np.isfinite(t[i])], 9))
-            Q = o[i] + ts[:, None] * u[i]
-            Q = Q[(Q[:, 2] > 0) & (Q[:, 0] / Q[:, 2] >= lo) & (Q[:, 0] / Q[:, 2] <= hi)]
-            if not len(Q):
-                continue
-            fwd = np.array([-np.sin(th), 0.0, np.cos(th)])
-
-            def clear(a, q):  # no triangle crosses the segment short of its ends
-                v = q - a
-                L = np.linalg.norm(v, axis=1)
-                tt = _moller_trumbore(a, v / L[:, None], tri)
-                return ~((tt > 1e-4) & (tt < L[:, None] - 1e-4)).any(axis=1)
-
-            lit = ((Q - M) @ fwd > 0) & clear(np.broadcast_to(M, Q.shape).copy(), Q)
-            seen = clear(np.zeros_like(Q), Q)
-            measured[k, i] = (lit & seen).any()
-            shadow[k, i] = not measured[k, i] and (seen & ~lit).any()
-            occlusion[k, i] = not measured[k, i] and (lit & ~seen).any()
-    return measured, shadow, occlusion
+        row, face = np.nonzero(np.isfinite(t))
+        Q = o[row] + t[row, face, None] * u[row]
+        keep = (Q[:, 2] > 0) & (Q[:, 0] / Q[:, 2] >= lo) & (Q[:, 0] / Q[:, 2] <= hi)
+        row, Q = row[keep], Q[keep]
+        if not len(Q):
+            continue
+        fwd = np.array([-np.sin(th), 0.0, np.cos(th)])
+        lit = ((Q - M) @ fwd > 0) & clear(np.broadcast_to(M, Q.shape).copy(), Q)
+        seen = clear(np.zeros_like(Q), Q)
+        measured[k, row[lit & seen]] = True
+        shadow[k, row[seen & ~lit]] = True
+        occlusion[k, row[lit & ~seen]] = True
+    return measured, shadow & ~measured, occlusion & ~measured
 
 
 @pytest.mark.parametrize("mode", ["geometric", "image"])
 def test_missing_data_against_shadows_cast_independently(mode):
     """Laser shadow and camera occlusion, each as the sensor reports it, against the same cast
-    by plain numpy rays from the laser and from the camera: IoU >= 0.98 for each kind."""
+    by plain numpy rays from the laser and from the camera: IoU >= 0.98 for each kind.
+
+    The image mode's shadows have soft edges: the sheet's tails light the surface up to half
+    its width past the central plane's shadow, and a stripe found there is measured. With the
+    sheet 2.6 pixels wide, as here, its IoU reads 0.99; with sheets 4-8 pixels wide on coarser
+    grids, 0.93-0.97 (docs/triangulation.md)."""
     scene = _shadow_scene()
-    dev = _device(mode=mode, steps=64, image_rows=80, image_cols=110, aspect_ratio_x=0.116, aspect_ratio_y=0.12,
-                  offset=80.0)
+    dev = _device(mode=mode, offset=80.0, steps=160, image_rows=180, image_cols=240, aspect_ratio_x=0.054,
+                  aspect_ratio_y=0.054, stripe_width=3.2)
     view = scene.scan_sensor(cv.Sensor("t", dev, POSE))
     measured, shadow, occlusion = _independent_reasons(scene, dev, POSE)
     code = view.reasons
@@ -204,7 +213,7 @@ def test_missing_data_against_shadows_cast_independently(mode):
     theirs_shadow = np.isin(code, [name["laser_shadow"], name["shadow_and_occlusion"]])
     theirs_occl = np.isin(code, [name["camera_occlusion"], name["shadow_and_occlusion"]])
     for ours, theirs, kind in ((shadow, theirs_shadow, "laser shadow"), (occlusion, theirs_occl, "camera occlusion")):
-        assert ours.sum() >= 40, kind  # the scene does show this kind
+        assert ours.sum() >= 300, kind  # the scene does show this kind
         iou = (ours & theirs).sum() / (ours | theirs).sum()
         assert iou >= 0.98, (kind, iou, ours.sum(), theirs.sum())
     if mode == "geometric":
@@ -293,6 +302,21 @@ def test_bad_sensor_parameters_are_one_line_errors_naming_the_key(tmp_path, old,
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and "tri1" in lines[0], r.stderr
+
+
+def test_a_camera_that_sees_the_light_plane_edge_on_is_refused_by_the_cli(tmp_path):
+    """The light plane passes (almost) through the optical centre: the camera cannot see it as
+    a stripe that moves with depth."""
+    text = (ROOT / "examples" / "triangulation.toml").read_text()
+    for old, new in (("baseline = 100.0", "baseline = -36.4"), ("offset = 0.0", "offset = 100.0"),
+                     ("theta = [2.0, 34.0]", "theta = [20.0, 20.0001]"), ("steps = 256", "steps = 1")):
+        text = text.replace(old, new, 1)
+    path = tmp_path / "edge-on.toml"
+    path.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "crossview", "simulate", str(path), "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "tri1" in r.stderr and "theta" in r.stderr and "edge-on" in r.stderr
 
 
 def test_a_light_plane_through_the_optical_centre_is_refused():

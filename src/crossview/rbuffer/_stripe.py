@@ -82,9 +82,9 @@ def _peak(row, a, b, skew):
     """Sub-pixel position of the stripe in row[a:b] (one run above the threshold), or NaN.
 
     A Gaussian through the brightest pixel and its two neighbours (exact for a sampled
-    Gaussian profile, and blind to where the threshold cut the run's tails). A run whose
-    brightest pixel is one of its ends (a profile cut short: by a shadow's edge, by the
-    surface's) or whose centre of mass lies more than ``skew`` pixels from the peak (a stripe
+    Gaussian profile, and blind to where the threshold cut the run's tails). A run of three
+    pixels or more whose brightest pixel is one of its ends (a profile cut short: by a
+    shadow's edge, by the surface's; a two-pixel run is a narrow stripe) or whose centre of mass lies more than ``skew`` pixels from the peak (a stripe
     broken over an edge, or two stripes run together) is not one whole stripe on one surface:
     NaN, as a sensor that checks its peaks reports it."""
     m = a
@@ -95,7 +95,7 @@ def _peak(row, a, b, skew):
             m = j
         wsum += row[j]
         jsum += row[j] * j
-    if m == a or m == b - 1:
+    if b - a >= 3 and (m == a or m == b - 1):
         return np.nan
     centre = jsum / wsum
     peak = centre

@@ -162,10 +162,14 @@ class TriangulationDevice(DeviceModel):
         with depth) or never cross the camera's field in front of it."""
         th = np.radians(self.angles())
         h = self.baseline * np.cos(th) + self.offset * np.sin(th)
-        if np.any(np.abs(h) <= 1e-9 * (abs(self.baseline) + abs(self.offset))):
-            raise InputError(f"theta: a light plane of the sweep holds the camera's optical centre "
-                             f"(baseline {self.baseline:g}, offset {self.offset:g}): the camera cannot "
-                             f"triangulate on it")
+        # h is the optical centre's distance to the plane: near zero, the camera sees the plane
+        # edge-on and the stripe hardly moves with depth (a thousandth of the laser's distance:
+        # a triangulation angle under 0.06 degrees)
+        if np.any(np.abs(h) <= 1e-3 * math.hypot(self.baseline, self.offset)):
+            k = int(np.argmin(np.abs(h)))
+            raise InputError(f"theta: the camera sees the light plane of step {k} ({self.angles()[k]:.4g} degrees) "
+                             f"edge-on: it passes {abs(h[k]):.3g} from the optical centre (baseline "
+                             f"{self.baseline:g}, offset {self.offset:g}), nothing to triangulate")
         # The stripe on the middle row at depth z: tan(phi) = (h / z - sin theta) / cos theta
         # (the plane x cos theta + z sin theta = h); z runs from 0+ to infinity, so tan(phi)
         # sweeps from sign(h) * infinity to -tan(theta).
