@@ -1,0 +1,1 @@
+"""Inspection against a design: registration without user input, deviations, dimensions, a report."""
