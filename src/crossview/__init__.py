@@ -17,7 +17,8 @@ Public API (see docs/):
 - the model: :class:`CrossSectionModel` (``to_mesh``), :class:`Gap`;
 - files for other tools: :func:`write_contours` (JSON, DXF, SVG, CSV), :func:`write_points`
   (PLY, XYZ, CSV, LAS, LAZ), :func:`write_mesh` (STL, OBJ, PLY, glTF, GLB, OFF),
-  :func:`contours_document`, :func:`read_contours`, :func:`model_points`.
+  :func:`contours_document`, :func:`read_contours`, :func:`model_points`;
+- inspection against a design: :func:`inspect`.
 """
 
 from pathlib import Path as _Path
@@ -45,6 +46,7 @@ _LAZY = {
     ".sections": ["Curve", "GuidePlanes", "ParallelPlanes", "RadialPlanes", "Sections", "extract_sections",
                   "jump_edge_map", "median_ranges", "parse_planes"],
     ".planning": ["PlannedView", "plan_views", "ring_candidates", "sphere_candidates"],
+    ".inspection": ["inspect"],
     ".export": ["contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points"],
 }
 _HOME = {name: module for module, names in _LAZY.items() for name in names}
@@ -62,11 +64,13 @@ __all__ = [
     "CrossSectionModel", "Gap",
     "contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points",
     "PlannedView", "plan_views", "ring_candidates", "sphere_candidates",
+    "inspect",
     "__version__",
 ]
 
 
-_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "limits", "model", "rangeimage", "rbuffer", "scene", "viewer", "planning",
+_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "inspection", "limits", "model", "rangeimage",
+                "rbuffer", "scene", "viewer", "planning",
                 "sections", "sensors", "solids"}
 
 

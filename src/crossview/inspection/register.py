@@ -141,7 +141,7 @@ def _icp(P, surf: SurfaceIndex, T: Similarity, free_scale: bool, iterations: int
         else:
             reach = max(0.6 * reach, floor)
             settled = reach == floor and small
-    scale = float(np.cbrt(np.linalg.det(A)))
+    scale = float(np.cbrt(np.linalg.det(A))) if free_scale else 1.0
     U, _, Vt = np.linalg.svd(A / scale)
     G = Similarity(U @ Vt, b, scale)
     keep = w > 0
@@ -210,10 +210,12 @@ def register(points, surface: SurfaceIndex, model_m: Moments | None, design_m: M
         scored.append((_score(rms, kept), T))
     scored.sort(key=lambda x: x[0])
     best = []
-    fine = P if len(P) <= 40000 else P[rng.choice(len(P), size=40000, replace=False)]
-    for _, T in scored[:3]:  # the three best starts, refined on more points
+    fine = P if len(P) <= 20000 else P[rng.choice(len(P), size=20000, replace=False)]
+    # the best starts refined on more points: the best, and the next two where they scored
+    # within 3x of it (a near-symmetric part's candidates)
+    for _, T in [x for x in scored[:3] if x[0] <= 3 * scored[0][0]]:
         T2, rms, kept, H = _icp(fine, surface, T, free, 60, size)
-        if free and not (SCALE_RANGE[0] <= T2.scale <= SCALE_RANGE[1]):
+        if free and not (SCALE_RANGE[0] / 1.01 <= T2.scale <= SCALE_RANGE[1] * 1.01):
             continue
         best.append((_score(rms, kept), T2, rms, kept, H))
     if not best:

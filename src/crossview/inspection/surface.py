@@ -31,7 +31,16 @@ class SurfaceIndex:
     """
 
     def __init__(self, solid: Solid, spacing: float | None = None):
+        import trimesh
+
         V, F = solid.triangles()
+        V = np.asarray(V, np.float64)
+        size = float(np.linalg.norm(np.ptp(V, axis=0)))
+        self.spacing = size / 400 if spacing is None else float(spacing)
+        # no triangle longer than a few samples: a long thin one (a cone's side, from its base
+        # to its tip) would otherwise be nearest to a query by none of its samples
+        V, F = trimesh.remesh.subdivide_to_size(V, np.asarray(F, np.int64), max_edge=4 * self.spacing,
+                                                max_iter=30)
         self.vertices = np.asarray(V, np.float64)
         self.faces = np.asarray(F, np.int64)
         tri = self.vertices[self.faces]
@@ -39,8 +48,6 @@ class SurfaceIndex:
         n = np.cross(self._b - self._a, self._c - self._a)
         area2 = np.linalg.norm(n, axis=1)
         self.normals = n / np.where(area2 > 0, area2, 1.0)[:, None]
-        size = float(np.linalg.norm(np.ptp(self.vertices, axis=0)))
-        self.spacing = size / 400 if spacing is None else float(spacing)
         pts, owner = _sample(tri, area2 / 2, self.spacing)
         self.samples, self.owner = pts, owner
         self._tree = cKDTree(pts)
@@ -48,7 +55,7 @@ class SurfaceIndex:
     def nearest_samples(self, points, bound: float = np.inf):
         """(distance, sample normal, sample point) of each point's nearest sample (fast; ICP).
         Points with no sample within ``bound`` get distance inf (and the first sample)."""
-        d, i = self._tree.query(np.asarray(points, np.float64), k=1, distance_upper_bound=bound)
+        d, i = self._tree.query(np.asarray(points, np.float64), k=1, distance_upper_bound=bound, workers=-1)
         i = np.where(np.isfinite(d), i, 0)
         return d, self.normals[self.owner[i]], self.samples[i]
 
@@ -59,7 +66,7 @@ class SurfaceIndex:
         an edge or corner, along the mean normal of the faces that share the closest point).
         """
         p = np.asarray(points, np.float64).reshape(-1, 3)
-        _, idx = self._tree.query(p, k=k)
+        _, idx = self._tree.query(p, k=k, workers=-1)
         faces = self.owner[idx]  # (N, k)
         a, b, c = self._a[faces], self._b[faces], self._c[faces]
         q = _closest_on_triangles(p[:, None, :], a, b, c)

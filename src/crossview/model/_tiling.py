@@ -176,7 +176,10 @@ def _triangulate(polygon, xy):
     """(T, 3) rows of ``xy`` triangulating the polygon whose rings are ``xy``'s points, none
     added and none left out (GEOS's constrained Delaunay; ear clipping drops collinear points,
     which would leave the cap's edges unshared)."""
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(polygon))
+    try:
+        tris = shapely.get_parts(shapely.constrained_delaunay_triangles(polygon))
+    except shapely.errors.GEOSException as exc:  # (GEOS gives up on some self-touching rings)
+        raise GeometryError(f"to_mesh: a cap of {len(xy)} contour points does not triangulate ({exc})") from None
     corners = shapely.get_coordinates(shapely.get_exterior_ring(tris)).reshape(len(tris), 4, 2)[:, :3]
     d, idx = cKDTree(xy).query(corners.reshape(-1, 2))
     holes = shapely.get_num_interior_rings(polygon)
