@@ -101,8 +101,8 @@ def defect_case():
 
 def test_seed_part_with_defects_flipped_and_scaled(defect_case):
     """Scale within 0.05%, rotation within 0.05 degree, translation within 0.05 mm of the truth;
-    at least 90% of each defect flagged above 0.3 mm; under 0.6% of the points away from the
-    defects flagged (the issue's target is 0.5%: see docs/inspection.md)."""
+    at least 90% of each defect flagged above 0.3 mm; under 0.5% of the points away from the
+    defects flagged."""
     model, truth, on_boss, on_dent, near = defect_case
     ins = cv.inspect(model, SEED, tolerance=0.3)
     rot, trans, scale = _modulo(ins.registration.transform, truth, SEED_SYMMETRIES)
@@ -113,7 +113,7 @@ def test_seed_part_with_defects_flipped_and_scaled(defect_case):
         assert mask.sum() >= 50, what
         assert flagged[mask].mean() >= 0.9, (what, flagged[mask].mean())
     away = ~near(p)
-    assert flagged[away].mean() < 0.006, flagged[away].mean()
+    assert flagged[away].mean() < 0.005, flagged[away].mean()
     boss_dev = ins.deviation[on_boss(p)]
     assert 0.35 < np.median(boss_dev) < 0.65  # material outside: positive, about its height
     dent_dev = ins.deviation[on_dent(p)]
