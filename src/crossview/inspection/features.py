@@ -95,7 +95,7 @@ def design_features(rings, min_line: float):
                 if rms > 5e-3 * r:
                     continue
                 out.append({"kind": "circle", "ring": ri, "start": vidx[0], "count": len(vidx), "centre": c,
-                            "radius": r, "full": bool(full), "vertices": R[vidx]})
+                            "radius": r, "full": bool(full), "vertices": R[vidx], "ccw": sign > 0})
     return out
 
 
@@ -147,15 +147,10 @@ def _distance_to_feature(P, f):
     # an arc: points beyond its ends are as far as the nearest end
     ang = np.arctan2(*(P - f["centre"]).T[::-1])
     va = np.arctan2(*(V - f["centre"]).T[::-1])
-    lo, hi = _arc_span(va)
+    lo, hi = (va[0], va[-1]) if f["ccw"] else (va[-1], va[0])  # the arc runs counter-clockwise lo -> hi
     inside = ((ang - lo) % (2 * np.pi)) <= ((hi - lo) % (2 * np.pi))
     ends = np.minimum(np.linalg.norm(P - V[0], axis=1), np.linalg.norm(P - V[-1], axis=1))
     return np.where(inside, d, ends)
-
-
-def _arc_span(va):
-    """(start, end) angles of an arc's vertices in order."""
-    return float(va[0]), float(va[-1]) if len(va) else float(va[0])
 
 
 def measure_features(features, P, reach: float):
