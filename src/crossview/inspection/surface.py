@@ -59,14 +59,32 @@ class SurfaceIndex:
         i = np.where(np.isfinite(d), i, 0)
         return d, self.normals[self.owner[i]], self.samples[i]
 
-    def closest(self, points, k: int = 12):
+    def closest(self, points, k: int = 16):
         """Exact closest points: (closest (N, 3), signed distance (N,), face (N,)).
 
         The sign is positive outside the solid (along the closest face's outward normal; at
         an edge or corner, along the mean normal of the faces that share the closest point).
+
+        Each point's candidates are its ``k`` nearest samples' triangles; where those samples
+        do not reach past the closest point found by two sample spacings (a triangle nearer
+        could have no sample among them: slivers, a query far from the surface), the point is
+        tried again with four times as many, up to 1024.
         """
         p = np.asarray(points, np.float64).reshape(-1, 3)
-        _, idx = self._tree.query(p, k=k, workers=-1)
+        cp = np.empty_like(p)
+        dist = np.empty(len(p))
+        face = np.empty(len(p), np.int64)
+        todo = np.arange(len(p))
+        while len(todo):
+            cp[todo], dist[todo], face[todo], reach = self._closest(p[todo], k)
+            short = reach < np.abs(dist[todo]) + 2 * self.spacing
+            if k >= 1024 or not short.any():
+                break
+            todo, k = todo[short], min(4 * k, 1024)
+        return cp, dist, face
+
+    def _closest(self, p, k):
+        sd, idx = self._tree.query(p, k=k, workers=-1)
         faces = self.owner[idx]  # (N, k)
         a, b, c = self._a[faces], self._b[faces], self._c[faces]
         q = _closest_on_triangles(p[:, None, :], a, b, c)
@@ -80,7 +98,7 @@ class SurfaceIndex:
         near = d2 <= (d2[rows, best] + 1e-12 * (1 + d2[rows, best]))[:, None]
         nsum = np.einsum("nk,nkj->nj", near.astype(float), self.normals[faces])
         side = np.einsum("nj,nj->n", nsum, p - cp)
-        return cp, np.where(side < 0, -dist, dist), faces[rows, best]
+        return cp, np.where(side < 0, -dist, dist), faces[rows, best], sd[:, -1]
 
 
 def _sample(tri, areas, spacing):

@@ -269,13 +269,22 @@ def mesh(path, *, name: str = "mesh") -> Solid:
         raise FileFormatError(f"{p}: holds no triangles")
     if len(tm.faces) > MAX_TRIANGLES:
         raise InputError(f"{p}: {len(tm.faces):,} triangles, more than the {MAX_TRIANGLES:,} a solid may have")
+    return from_triangles(tm.vertices, tm.faces, name=str(p))
+
+
+def from_triangles(vertices, faces, *, name: str = "mesh") -> Solid:
+    """A solid from a closed triangle mesh's arrays ((V, 3) float, (F, 3) int); errors name
+    ``name`` (a file, a model)."""
+    import trimesh
+
+    tm = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=True)
     tm.merge_vertices()
     if not tm.is_watertight:
-        raise GeometryError(f"{p}: mesh is not closed (watertight), so it does not bound a solid")
+        raise GeometryError(f"{name}: mesh is not closed (watertight), so it does not bound a solid")
     if tm.volume < 0:
         tm.invert()
     m = mf.Manifold(mf.Mesh64(np.ascontiguousarray(tm.vertices, np.float64),
                               np.ascontiguousarray(tm.faces, np.uint64)))
     if m.status() != mf.Error.NoError:
-        raise GeometryError(f"{p}: not a manifold solid ({m.status().name})")
+        raise GeometryError(f"{name}: not a manifold solid ({m.status().name})")
     return Solid(m)
