@@ -23,7 +23,7 @@ def test_one_version_everywhere(capsys):
 def test_the_package_ships_its_schemas_and_type_marker():
     pkg = resources.files("crossview")
     names = sorted(p.name for p in (pkg / "schemas").iterdir())
-    assert names == ["contours.schema.json", "gaps.schema.json", "info.schema.json"]
+    assert names == ["contours.schema.json", "gaps.schema.json", "info.schema.json", "inspection.schema.json"]
     for name in names:
         schema = json.loads((pkg / "schemas" / name).read_text())
         assert schema["$schema"].startswith("https://json-schema.org/")

@@ -69,7 +69,8 @@ __all__ = [
 ]
 
 
-_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "inspection", "limits", "model", "rangeimage",
+_SUBPACKAGES = {"cli", "database", "display", "export", "geometry", "inspection", "limits", "machining", "model",
+                "rangeimage",
                 "rbuffer", "scene", "viewer", "planning",
                 "sections", "sensors", "solids"}
 

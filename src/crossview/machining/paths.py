@@ -31,6 +31,8 @@ _CLEARANCE = 2.0  # above the stock's top, model units: where rapids end and fee
 #: A face is flat where the part's section at its height and the one this much above differ
 #: by an area (facing cuts down to the face and no deeper than this into a slope).
 _FACE_EPS = 1e-3
+#: Scallop height a ball or bull mill's facing rings may leave between them, model units.
+_FACE_SCALLOP = 0.05
 
 
 class Stock(NamedTuple):
@@ -322,11 +324,15 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
             _ramp_loop(w, r, min(z_prev, top), z)
         z_prev = z
     inner = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])
+    # facing a ball or bull mill leaves scallops between its rings: rings close enough that they
+    # stay under _FACE_SCALLOP (a flat mill's bottom leaves none)
+    rc = tool.corner
+    face_step = step if rc == 0 else min(step, 2 * math.sqrt(max(2 * rc * _FACE_SCALLOP - _FACE_SCALLOP ** 2, 0.0)))
     for n, z in enumerate(fin_levels):  # (from the top down)
         if n == 0:  # the top: what lies right under the highest waterline (a top cap)
-            _face(w, regions, z, z, tool, outline, step, inner)
+            _face(w, regions, z, z, tool, outline, face_step, inner)
         if n + 1 < len(fin_levels):
-            _face(w, regions, z, fin_levels[n + 1], tool, outline, step, inner)
+            _face(w, regions, z, fin_levels[n + 1], tool, outline, face_step, inner)
         F = regions.forbidden(z, tool, 0.0)
         for r in _rings(F):
             if shapely.intersects(shapely.LineString(r), inner):  # (a cavity's block: its outside is air)
