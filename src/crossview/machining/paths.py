@@ -299,6 +299,8 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     w = _Writer(safe, top + _CLEARANCE)
     outline = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1]).buffer(tool.radius, quad_segs=_QUAD_SEGS)
     step = stepover * tool.diameter
+    block = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])
+    edge = shapely.boundary(block)
     z_prev = top
     for z in levels:
         F = regions.forbidden(z, tool, allowance)
@@ -315,27 +317,25 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
                 break
         # from the stock's edge inwards: each loop meets what the one before it left, at most
         # one stepover wide
-        edge = shapely.boundary(shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1]))
+        # (signed distance to the stock's edge: loops out in the air first, then inwards)
         loops.sort(key=lambda r: float(shapely.distance(edge, shapely.LineString(r))) * (
-            -1 if shapely.within(shapely.LineString(r), shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])) else 1))
-        block = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])
+            1 if shapely.within(shapely.LineString(r), block) else -1))
         inside = [r for r in loops if shapely.distance(shapely.LineString(r), block) < tool.radius - 1e-9]
         for r in inside:
             _ramp_loop(w, r, min(z_prev, top), z)
         z_prev = z
-    inner = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])
     # facing a ball or bull mill leaves scallops between its rings: rings close enough that they
     # stay under _FACE_SCALLOP (a flat mill's bottom leaves none)
     rc = tool.corner
     face_step = step if rc == 0 else min(step, 2 * math.sqrt(max(2 * rc * _FACE_SCALLOP - _FACE_SCALLOP ** 2, 0.0)))
     for n, z in enumerate(fin_levels):  # (from the top down)
         if n == 0:  # the top: what lies right under the highest waterline (a top cap)
-            _face(w, regions, z, z, tool, outline, face_step, inner)
+            _face(w, regions, z, z, tool, outline, face_step, block)
         if n + 1 < len(fin_levels):
-            _face(w, regions, z, fin_levels[n + 1], tool, outline, face_step, inner)
+            _face(w, regions, z, fin_levels[n + 1], tool, outline, face_step, block)
         F = regions.forbidden(z, tool, 0.0)
         for r in _rings(F):
-            if shapely.intersects(shapely.LineString(r), inner):  # (a cavity's block: its outside is air)
+            if shapely.intersects(shapely.LineString(r), block):  # (a cavity's block: its outside is air)
                 _finish_loop(w, r, z, F, 0.5 * tool.radius)
     if w.at is not None:
         w.add(0, w.at[0], w.at[1], safe, "rapid")
