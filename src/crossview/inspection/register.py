@@ -11,6 +11,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..errors import GeometryError, InputError
 from .moments import Moments
@@ -57,10 +58,9 @@ class Registration(NamedTuple):
 
 
 def _rot(axis, deg):
-    a = np.asarray(axis, float) / np.linalg.norm(axis)
-    t = math.radians(deg)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(t) * K + (1 - math.cos(t)) * K @ K
+    """The rotation by ``deg`` degrees about ``axis``."""
+    a = np.asarray(axis, float)
+    return Rotation.from_rotvec(a / np.linalg.norm(a) * math.radians(deg)).as_matrix()
 
 
 def _starts(mm: Moments, mc: Moments, scale: float):
@@ -130,7 +130,7 @@ def _icp(P, surf: SurfaceIndex, T: Similarity, free_scale: bool, iterations: int
         om, dl = x[:3], x[3:6]
         sg = x[6] if free_scale else 0.0
         theta = np.linalg.norm(om)
-        dR = _rot(om, math.degrees(theta)) if theta > 0 else np.eye(3)
+        dR = Rotation.from_rotvec(om).as_matrix()
         A = (1 + sg) * dR @ A
         b = (1 + sg) * dR @ b + dl
         small = theta < 1e-7 and np.linalg.norm(dl) < 1e-7 * size and abs(sg) < 1e-7
