@@ -82,8 +82,7 @@ def deviation_picture(ins, size=(900, 680), azimuth=-60.0, elevation=25.0, up=No
     deviation), out-of-tolerance points drawn larger with a black ring."""
     from PIL import Image, ImageDraw, ImageFont
 
-    from ..display import view_axes
-    from ..display._draw import INK
+    from ..display import INK, view_axes
 
     W, H = size
     P, dev, tol = ins.points, ins.deviation, ins.tolerance
