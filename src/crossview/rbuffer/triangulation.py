@@ -221,17 +221,24 @@ def _camera_surface(rbuffer, dev, pose):
     return V.reshape(*shape, 3), G.reshape(*shape, 3), E.reshape(shape), A.reshape(shape)
 
 
-def _image_columns(rbuffer, dev, pose, max_range):
+def _camera(rbuffer, dev, pose):
+    """What both the sweep and a single step's frames start from: the camera's surface (NaN
+    made 0 for the kernels), its motion across pixels, the laser's and the ambient brightness,
+    the frame without laser."""
     V, G, E, A = _camera_surface(rbuffer, dev, pose)
     z = V[..., 2][np.isfinite(V[..., 2])]
+    V = np.ascontiguousarray(np.nan_to_num(V, nan=0.0))
+    return V, G, E, A, _stripe.background_frame(A, dev.camera_noise, dev.seed, dev.steps), z
+
+
+def _image_columns(rbuffer, dev, pose, max_range):
+    V, G, E, A, bg, z = _camera(rbuffer, dev, pose)
     if len(z):
         width = dev.stripe_width * dev.focal_length / (float(np.median(z)) * dev.aspect_ratio_x)
         if width < 2.5:
             warnings.warn(f"stripe_width: {dev.stripe_width:g} is {width:.1f} pixels wide in the image at the "
                           f"scene's median depth; a stripe narrower than 2.5 pixels is often lost (runs under "
                           f"{_MIN_RUN} pixels are taken for noise)", stacklevel=3)
-    V = np.ascontiguousarray(np.nan_to_num(V, nan=0.0))
-    bg = _stripe.background_frame(A, dev.camera_noise, dev.seed, dev.steps)
     return _stripe.sweep_columns(V, G, E, A, bg, dev.camera_noise, dev.seed, stripe_angle(dev, np.arange(dev.steps)),
                                  dev.baseline, dev.offset, dev.focal_length, dev.aspect_ratio_x, dev.cx,
                                  8.0 / dev.stripe_width ** 2, dev.threshold, _MIN_RUN, _SKEW,
@@ -244,11 +251,9 @@ def stripe_frames(rbuffer: RBuffer, device: TriangulationDevice, pose: Pose, ste
     image_cols) uint8 each, as the image mode sees them (the same noise)."""
     if not (isinstance(step, (int, np.integer)) and 0 <= step < device.steps):
         raise InputError(f"step: expected an integer in 0 .. {device.steps - 1}, got {step!r}")
-    V, G, E, A = _camera_surface(rbuffer, device, pose)
-    V = np.ascontiguousarray(np.nan_to_num(V, nan=0.0))
+    V, G, E, A, bg, _ = _camera(rbuffer, device, pose)
     th = float(stripe_angle(device, step))
     nx, nz = np.cos(th), np.sin(th)
-    bg = _stripe.background_frame(A, device.camera_noise, device.seed, device.steps)
     on = _stripe.laser_frame(V, G, E, A, device.camera_noise, device.seed, int(step), nx, nz,
                              device.baseline * nx + device.offset * nz, -nz, nx, device.baseline, device.offset,
                              8.0 / device.stripe_width ** 2)
