@@ -219,14 +219,16 @@ def _opening(top, prof, R):
     return out
 
 
-def reachable(top, tool):
-    """The lowest height a 3-axis cut from +z can leave at each cell of the part's top."""
+def reachable(top, tool, floor):
+    """The lowest height a 3-axis cut from +z can leave at each cell of the part's top, its tip
+    never below ``floor`` (the stock's bottom, on the machine's table: a ball cannot reach the
+    foot of a wall from below)."""
     R = int(math.ceil(tool.radius / CELL))
     o = np.arange(-R, R + 1) * CELL
     d = np.hypot(o[:, None], o[None, :])
     prof = np.array([[_profile({"flat": 0, "ball": 1, "bull": 2}[tool.kind], tool.radius, tool.corner, v)
                       for v in row] for row in d])
-    t = np.where(np.isfinite(top), top, -1e9)
+    t = np.where(np.isfinite(top), top, floor)
     return _opening(t, prof, R)
 
 
@@ -264,9 +266,10 @@ def seed_model():
 @pytest.mark.parametrize("tool", [Tool("flat", 6), Tool("ball", 6), Tool("bull", 6, 1)], ids=["flat", "ball", "bull"])
 def test_the_cut_never_gouges_and_finishes_within_the_level_spacing(seed_model, tool):
     """Simulated from the G-code file: no cell of the part cut by more than 0.02 mm; no rapid
-    through stock; no cut deeper than the flute length; after finishing with a flat mill, the
-    material left over the part's reachable surface within the planes' spacing (0.5 mm) plus
-    the gouge tolerance."""
+    through stock; no cut deeper than the flute length; after finishing, the material left
+    over the part's reachable surface within the planes' spacing (0.5 mm) plus the gouge
+    tolerance, and for a ball or bull mill its facing rings' scallops (0.05 mm) and the 0.1 mm
+    of height its sampled sections are kept clear by."""
     tp = toolpaths(seed_model, tool, step_down=2.0, stepover=0.45, allowance=0.3)
     text = gcode_text(tp)
     hf, origin, rapid_hits, depth, moves, inside = simulate(text, tool, tp.stock)
@@ -279,12 +282,11 @@ def test_the_cut_never_gouges_and_finishes_within_the_level_spacing(seed_model, 
     # cell (the part's top opened by the tool's shape: what any 3-axis cut from +z leaves at
     # best), within the waterlines' spacing; a ball or bull mill adds its facing scallops
     # (0.05 mm) and the sections' sampling it keeps clear of (0.1 mm of height)
-    env = reachable(top, tool)
+    env = reachable(top, tool, float(tp.stock.lo[2]))
     where = on_part & np.isfinite(env)
     left = (hf - env)[where]
-    if tool.kind == "flat":  # (a ball's or bull's leftover reads 0.85 mm here: not yet within its
-        # bound of 0.67, docs/machining.md)
-        assert np.quantile(left, 0.999) <= 0.5 + 0.02, np.quantile(left, 0.999)
+    bound = 0.5 + (0.0 if tool.corner == 0 else 0.05 + 0.1) + 0.02
+    assert np.quantile(left, 0.999) <= bound, np.quantile(left, 0.999)
     # and the stock around the part is cleared down to the allowance above the floor (a ball
     # leaves its scallops there: R - sqrt(R^2 - (stepover / 2)^2))
     around = inside & ~on_part

@@ -18,7 +18,8 @@ Public API (see docs/):
 - files for other tools: :func:`write_contours` (JSON, DXF, SVG, CSV), :func:`write_points`
   (PLY, XYZ, CSV, LAS, LAZ), :func:`write_mesh` (STL, OBJ, PLY, glTF, GLB, OFF),
   :func:`contours_document`, :func:`read_contours`, :func:`model_points`;
-- inspection against a design: :func:`inspect`.
+- inspection against a design: :func:`inspect`;
+- machining: :func:`toolpaths`.
 """
 
 from pathlib import Path as _Path
@@ -47,6 +48,7 @@ _LAZY = {
                   "jump_edge_map", "median_ranges", "parse_planes"],
     ".planning": ["PlannedView", "plan_views", "ring_candidates", "sphere_candidates"],
     ".inspection": ["inspect"],
+    ".machining": ["toolpaths"],
     ".export": ["contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points"],
 }
 _HOME = {name: module for module, names in _LAZY.items() for name in names}
@@ -65,6 +67,7 @@ __all__ = [
     "contours_document", "model_points", "read_contours", "write_contours", "write_mesh", "write_points",
     "PlannedView", "plan_views", "ring_candidates", "sphere_candidates",
     "inspect",
+    "toolpaths",
     "__version__",
 ]
 

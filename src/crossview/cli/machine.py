@@ -14,7 +14,7 @@ def register(sub) -> None:
                        "Rough the stock around the part level by level (contour-parallel clearing, ramped entries, "
                        "at most one stepover of engagement), then finish with waterlines at the model's planes, "
                        "the tool's shape offset so that it touches the surface; write RS-274 G-code, a picture "
-                       "of the paths and a summary. A model with gaps is refused (exit 3).", EXAMPLE)
+                       "of the paths and a summary. A model with gaps is refused (exit 3) unless --allow-gaps.", EXAMPLE)
     p.add_argument("model", metavar="MODEL", help="a complete model database")
     p.add_argument("--tool", required=True, metavar="KIND:D[:R]", help="flat:6, ball:6 or bull:6:1 (mm)")
     p.add_argument("--stock", default="auto", metavar="auto|box:X,Y,Z",
@@ -25,6 +25,12 @@ def register(sub) -> None:
     p.add_argument("--no-finish", action="store_true", help="roughing only")
     p.add_argument("--cavity", action="store_true", help="cut the part's shape as a pocket into the block")
     p.add_argument("--flip", action="store_true", help="the second setup: the part upside down")
+    p.add_argument("--up", default="+z", choices=["+x", "-x", "+y", "-y", "+z", "-z"],
+                   help="the model's axis that faces the spindle (default +z)")
+    p.add_argument("--scale", type=float, default=1.0, metavar="F",
+                   help="machine the part F times the model's size (the model's units converted to mm first)")
+    p.add_argument("--allow-gaps", action="store_true",
+                   help="machine a model with gaps, keeping what no view saw empty on its open planes as stock")
     p.add_argument("-o", "--output", metavar="PART.ngc", required=True)
     p.set_defaults(run=run)
 
@@ -45,15 +51,19 @@ def run(args) -> int:
     with ModelDatabase.open(args.model, readonly=True) as db:
         model = db.model()
     tp = toolpaths(model, tool, stock=args.stock, step_down=args.step_down, stepover=args.stepover,
-                   allowance=args.allowance, finish=not args.no_finish, cavity=args.cavity, flip=args.flip)
+                   allowance=args.allowance, finish=not args.no_finish, cavity=args.cavity, flip=args.flip,
+                   up=args.up, scale=args.scale, allow_gaps=args.allow_gaps)
     write_gcode(tp, out, name=Path(args.model).name)
     save_png(path_picture(tp), out.with_suffix(".png"))
     s = tp.summary
     under = (f"; material under overhangs on {len(tp.undercuts)} levels (from {tp.undercuts[0][0]:.3g} to "
              f"{tp.undercuts[-1][0]:.3g}): --flip for the second setup" if tp.undercuts else "")
+    left = (f"; unseen material kept as stock on {len(tp.unseen)} open planes "
+            f"({', '.join(str(u['plane']) for u in tp.unseen[:10])}{' ...' if len(tp.unseen) > 10 else ''})"
+            if tp.unseen else "")
     say(args, {"format": "crossview-machine", "version": 1, "program": str(out), **{k: v for k, v in s.items()},
-               "undercuts": [{"z": z, "area": a} for z, a in tp.undercuts]},
+               "undercuts": [{"z": z, "area": a} for z, a in tp.undercuts], "unseen": tp.unseen},
         f"{out}: {s['moves']} moves, cut {s['cut_length'] / 1000:.2f} m, rapid {s['rapid_length'] / 1000:.2f} m, "
         f"about {s['minutes']:.0f} min at {s['feeds']['cut']:g} mm/min; removes {s['material_removed']:.4g} "
-        f"mm^3 of {s['stock_volume']:.4g}{under}")
+        f"mm^3 of {s['stock_volume']:.4g}{under}{left}")
     return 0

@@ -18,6 +18,7 @@ import shapely
 from ..errors import InputError, ModelIncompleteError
 from ..geometry import Plane
 from ..solids import Solid, box, from_triangles
+from .setup import UP_AXES, Setup, machine_frame, part_solid
 from .tools import Tool
 
 __all__ = ["Stock", "Toolpath", "toolpaths", "part_of"]
@@ -48,18 +49,16 @@ class Toolpath(NamedTuple):
     safe_z: float
     summary: dict
     undercuts: list  # (height, area) where material hides under an overhang
+    unseen: list  # per open plane left as stock (allow_gaps): plane, gaps, gap_length, area (mm^2)
+    setup: "Setup"  # the machine frame: rotation and scale from the model's
 
 
-def part_of(model, cavity: bool = False, stock: Stock | None = None) -> Solid:
-    """The solid the tool must not cut: the model's (a complete model's watertight mesh), or
-    for a cavity the stock block less the part."""
-    if not model.complete:
-        open_planes = [k for k in range(len(model.planes)) if not model.plane_closed(k)]
-        shown = ", ".join(str(k) for k in open_planes[:20]) + (" ..." if len(open_planes) > 20 else "")
-        raise ModelIncompleteError(f"machine: the model has gaps on {len(open_planes)} planes ({shown}); "
-                                   f"unseen material cannot be machined safely")
-    mesh = model.to_mesh()
-    part = from_triangles(mesh.vertices, mesh.faces, name="the model")
+def part_of(model, cavity: bool = False, stock: Stock | None = None, up: str = "+z", flip: bool = False,
+            scale: float = 1.0, allow_gaps: bool = False) -> Solid:
+    """The solid the tool must not cut, in the machine frame (:func:`machine_frame`): the
+    model's (a complete model's watertight mesh; with ``allow_gaps``, its open planes filled
+    with what no view saw empty), or for a cavity the stock block less the part."""
+    part, _ = part_solid(model, machine_frame(model, up, flip, scale), allow_gaps)
     if cavity:
         if stock is None:
             raise InputError("cavity: needs the stock block")
@@ -70,8 +69,11 @@ def part_of(model, cavity: bool = False, stock: Stock | None = None) -> Solid:
 def _stock(spec, part: Solid, cavity: bool) -> Stock:
     lo, hi = part.bounds
     if spec is None or spec == "auto":
-        m = 2.0 if not cavity else 10.0
-        return Stock(lo - [m, m, 0.0], hi + [m, m, 1.0 if not cavity else 0.0])
+        # a cavity: the part sunk into the block, its top at the block's top face (the parting
+        # plane), 10 mm of block around and under it
+        if cavity:
+            return Stock(lo - [10.0, 10.0, 10.0], hi + [10.0, 10.0, 0.0])
+        return Stock(lo - [2.0, 2.0, 0.0], hi + [2.0, 2.0, 1.0])
     if isinstance(spec, Stock):
         return spec
     s = str(spec)
@@ -85,9 +87,13 @@ def _stock(spec, part: Solid, cavity: bool) -> Stock:
     if size.shape != (3,) or np.any(size <= 0):
         raise InputError(f"--stock: {spec!r}: expected three positive sizes X,Y,Z")
     c = (lo + hi) / 2
-    st = Stock(np.array([c[0] - size[0] / 2, c[1] - size[1] / 2, lo[2]]),
-               np.array([c[0] + size[0] / 2, c[1] + size[1] / 2, lo[2] + size[2]]))
-    if np.any(st.lo[:2] > lo[:2]) or np.any(st.hi > hi + 1e-9):
+    if cavity:  # (its top at the part's top: the parting plane)
+        st = Stock(np.array([c[0] - size[0] / 2, c[1] - size[1] / 2, hi[2] - size[2]]),
+                   np.array([c[0] + size[0] / 2, c[1] + size[1] / 2, hi[2]]))
+    else:
+        st = Stock(np.array([c[0] - size[0] / 2, c[1] - size[1] / 2, lo[2]]),
+                   np.array([c[0] + size[0] / 2, c[1] + size[1] / 2, lo[2] + size[2]]))
+    if np.any(st.lo > lo + 1e-9) or np.any(st.hi < hi - 1e-9):
         raise InputError(f"--stock: {spec!r}: the block does not hold the part ({np.ptp([lo, hi], axis=0).round(3).tolist()})")
     return st
 
@@ -241,7 +247,7 @@ def _finish_loop(w: _Writer, ring, z, forbidden, lead_r):
 
 def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover: float = 0.4,
               allowance: float = 0.3, finish: bool = True, cavity: bool = False, flip: bool = False,
-              feeds=None) -> Toolpath:
+              up: str = "+z", scale: float = 1.0, allow_gaps: bool = False, feeds=None) -> Toolpath:
     """Roughing and finishing toolpaths for a 3-axis mill from +z.
 
     Parameters
@@ -265,12 +271,38 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     flip : bool
         The second setup: the part turned upside down (180 degrees about x), machined from the
         new +z.
+    up : {"+x", "-x", "+y", "-y", "+z", "-z"}
+        The model's axis that faces the spindle (the machine's +z).
+    scale : float
+        The machined part's size over the model's; the model's ``units`` are converted to
+        millimetres first (m, cm, mm, in; a model without units is taken as mm).
+    allow_gaps : bool
+        Machine a model with gaps: on each open plane, what no view has seen empty is kept as
+        stock (``Toolpath.unseen`` lists those planes).
     feeds : dict, optional
-        ``cut``, ``plunge`` (units / min), ``rapid``, ``spindle`` (rpm).
+        ``cut``, ``plunge`` (mm / min), ``rapid``, ``spindle`` (rpm).
 
     Returns
     -------
     Toolpath
+        Moves in the machine frame, millimetres (``Toolpath.setup``: the rotation and scale
+        from the model's frame).
+
+    Examples
+    --------
+    >>> import crossview as cv
+    >>> from crossview.machining import Tool, gcode_text
+    >>> eyes = [cv.Sensor(f"v{k}", cv.SphericalDevice(96, 96, (-15, 15), (-15, 15)),
+    ...                   cv.Pose(cv.look_at_rotation(p, [0, 0, 5], [0, 0, 1]), p))
+    ...         for k, p in enumerate([[120, 40, 60], [-120, -40, 60], [40, -120, 60], [-40, 120, 60]])]
+    >>> model = cv.CrossSectionModel(cv.parse_planes("z:0.5:9.5:1"))
+    >>> for v in cv.Scene([("part", cv.box([0, 0, 5], [30, 20, 10]))], eyes).scan():
+    ...     _ = model.update(v)
+    >>> tp = cv.toolpaths(model, Tool("flat", 6), step_down=2.5, stepover=0.5)
+    >>> float(tp.stock.hi[2]), tp.summary["tool"]  # 1 mm of stock above the top plane
+    (10.5, 'flat 6')
+    >>> gcode_text(tp).splitlines()[0].startswith("(")
+    True
     """
     for k, v, lo in (("step_down", step_down, 0), ("allowance", allowance, -1)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
@@ -281,19 +313,17 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     if step_down > tool.flute_length:
         raise InputError(f"step_down: {step_down:g} is deeper than the tool's flute length {tool.flute_length:g}")
     feeds = {"cut": 600.0, "plunge": 150.0, "rapid": 3000.0, "spindle": 12000.0, **(feeds or {})}
-    part = part_of(model)
-    if flip:
-        part = part.rotated(np.diag([1.0, -1.0, -1.0]))
+    setup = machine_frame(model, up, flip, scale)
+    part, unseen = part_solid(model, setup, allow_gaps)
     st = _stock(stock, part, cavity)
-    solid = part_of(model, cavity=True, stock=st) if cavity and not flip else (
-        box((st.lo + st.hi) / 2, st.hi - st.lo) - part if cavity else part)
+    solid = box((st.lo + st.hi) / 2, st.hi - st.lo) - part if cavity else part
     plo, phi = solid.bounds
     top = float(st.hi[2])
     bottom = float(plo[2]) if not cavity else float(part.bounds[0][2])
     levels = list(np.arange(top - step_down, bottom + allowance - 1e-9, -step_down))
     if not levels or levels[-1] > bottom + allowance + 1e-9:
         levels.append(bottom + allowance)
-    fin_levels = _finish_levels(model, bottom, float(phi[2]), step_down, flip) if finish else []
+    fin_levels = _finish_levels(model, setup, bottom, float(phi[2]), step_down) if finish else []
     regions = _Regions(solid, bottom, float(phi[2]), levels + fin_levels + [z + _FACE_EPS for z in fin_levels])
     safe = top + _CLEARANCE + 5.0
     w = _Writer(safe, top + _CLEARANCE)
@@ -342,7 +372,7 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     moves = np.array(w.moves, float) if w.moves else np.zeros((0, 6))
     summary = _summary(moves, w.kinds, feeds, st, solid, tool)
     under = regions.undercuts(min_area=0.01 * tool.diameter ** 2, slack=0.02)
-    return Toolpath(moves, w.kinds, tool, st, safe, {**summary, "feeds": feeds}, under)
+    return Toolpath(moves, w.kinds, tool, st, safe, {**summary, "feeds": feeds}, under, unseen, setup)
 
 
 def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, outline, step, block):
@@ -373,13 +403,20 @@ def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, o
         n += 1
 
 
-def _finish_levels(model, bottom, top, step_down, flip):
+def _finish_levels(model, setup: Setup, bottom, top, step_down):
+    """The waterlines' heights: the model's planes where they are level in the machine frame
+    (their normal along its z), else every step-down."""
     planes = model.planes
     n = getattr(planes, "normal", None)
-    if n is not None and abs(abs(float(np.asarray(n)[2])) - 1) < 1e-9 and not flip:
-        hs = np.asarray(planes.heights, float) * float(np.sign(np.asarray(n)[2]))
-        hs = hs + float(np.asarray(planes.origin) @ np.asarray(n)) * float(np.sign(np.asarray(n)[2]))
-        return sorted((h for h in hs if bottom <= h <= top), reverse=True)
+    if n is not None:
+        n = np.asarray(n, float)
+        nz = (setup.rotation @ (n / np.linalg.norm(n)))[2]
+        if abs(abs(nz) - 1) < 1e-9:
+            # plane k: n . p = heights[k] + n . origin (n as given); its machine height
+            # scale * (R p)_z = scale * sign(nz) * (n . p) / |n|
+            d = (np.asarray(planes.heights, float) + float(np.asarray(planes.origin, float) @ n)) / np.linalg.norm(n)
+            hs = setup.scale * float(np.sign(nz)) * d
+            return sorted((float(h) for h in hs if bottom <= h <= top), reverse=True)
     return list(np.arange(top - step_down / 2, bottom, -step_down))
 
 

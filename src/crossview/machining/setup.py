@@ -1,0 +1,144 @@
+"""The part as the machine sees it: the model's solid in millimetres, turned so that the chosen
+side faces the spindle (+z), and, for a model with gaps, its unseen material kept as stock.
+
+The machine frame: the model frame rotated so that ``up`` becomes +z (and turned over about x
+for the second setup), scaled from the model's units to millimetres times ``scale``. Nothing
+is translated: the G-code's coordinates are the model's, turned and scaled.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import NamedTuple
+
+import numpy as np
+import shapely
+
+from ..errors import InputError, ModelIncompleteError
+from ..model.unseen import unseen_region
+from ..solids import Solid, from_triangles
+
+__all__ = ["Setup", "machine_frame", "part_solid", "UP_AXES"]
+
+#: Millimetres per model unit, by the model's ``units`` (a model without units is taken as mm).
+_MM = {None: 1.0, "mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4, "inch": 25.4, "um": 1e-3}
+UP_AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
+#: Sampling of the unseen region on an open plane, machine millimetres.
+_UNSEEN_CELL = 0.5
+
+
+class Setup(NamedTuple):
+    rotation: np.ndarray  # (3, 3): model frame to machine frame (before scaling)
+    scale: float  # machine mm per model unit
+    up: str
+    flip: bool
+
+
+def machine_frame(model, up: str = "+z", flip: bool = False, scale: float = 1.0) -> Setup:
+    """The rotation and scale from the model's frame to the machine's (docs/machining.md)."""
+    if up not in UP_AXES:
+        raise InputError(f"up: {up!r}: expected one of {', '.join(UP_AXES)}")
+    if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale > 0):
+        raise InputError(f"scale: must be a positive number, got {scale!r}")
+    units = getattr(model, "units", None)
+    if units not in _MM:
+        raise InputError(f"machine: the model's units {units!r} are not known (known: "
+                         f"{', '.join(k for k in _MM if k)})")
+    axis = "xyz".index(up[1])
+    sign = 1.0 if up[0] == "+" else -1.0
+    # a proper rotation taking the up axis to +z: a cyclic permutation of the axes, and for a
+    # minus side a half turn about the new x
+    perm = [(axis + 1) % 3, (axis + 2) % 3, axis]
+    R = np.zeros((3, 3))
+    for row, col in enumerate(perm):
+        R[row, col] = 1.0
+    if sign < 0:
+        R = np.diag([1.0, -1.0, -1.0]) @ R
+    if flip:
+        R = np.diag([1.0, -1.0, -1.0]) @ R
+    return Setup(R, float(_MM[units] * scale), up, bool(flip))
+
+
+def part_solid(model, setup: Setup, allow_gaps: bool = False, stock_margin: float = 2.0):
+    """(solid in the machine frame, unseen report): the model's watertight mesh; with gaps,
+    refused, or with ``allow_gaps`` each open plane's contours replaced by the region no view
+    has seen empty there (within the measured box grown by ``stock_margin`` mm), kept as
+    stock."""
+    unseen = []
+    if model.complete:
+        mesh = model.to_mesh()
+    else:
+        open_planes = [k for k in range(len(model.planes)) if not model.plane_closed(k)]
+        if not allow_gaps:
+            shown = ", ".join(str(k) for k in open_planes[:20]) + (" ..." if len(open_planes) > 20 else "")
+            raise ModelIncompleteError(f"machine: the model has gaps on {len(open_planes)} planes ({shown}); "
+                                       f"unseen material cannot be machined safely (--allow-gaps leaves it "
+                                       f"as stock)")
+        filled, unseen = _filled(model, open_planes, stock_margin / setup.scale, _UNSEEN_CELL / setup.scale)
+        from ..model.mesh import contours_to_mesh
+
+        mesh = contours_to_mesh(filled)
+        for u in unseen:
+            u["area"] *= setup.scale ** 2
+    M = np.hstack([setup.scale * setup.rotation, np.zeros((3, 1))])
+    part = from_triangles(mesh.vertices, mesh.faces, name="the model").transformed(M)
+    return part, unseen
+
+
+def _filled(model, open_planes, margin, cell):
+    """A stand-in for the model in which every open plane holds closed loops around all the
+    material it may have: what no view saw empty, with the measured loops."""
+    from ..sections.planes import ParallelPlanes
+
+    if not isinstance(model.planes, ParallelPlanes):
+        raise InputError("machine --allow-gaps: needs a parallel plane family")
+    loops = {k: [c.points2d for c in model[k] if c.closed] for k in range(len(model.planes))}
+    report = []
+    for k in open_planes:
+        pts = [c.points2d for c in model[k]]
+        if not pts:
+            raise ModelIncompleteError(f"machine --allow-gaps: plane {k} holds no contour at all; the model "
+                                       f"says nothing about the material there")
+        # the box of everything measured, on every plane, seen in this plane's coordinates
+        allp = np.vstack([model.planes[k].to_2d(model.planes[j].to_3d(c.points2d))
+                          for j in range(len(model.planes)) for c in model[j]])
+        box = np.array([allp.min(axis=0) - margin, allp.max(axis=0) + margin])
+        region = unseen_region(model, k, box, cell)
+        measured = shapely.union_all([shapely.Polygon(p) for p in loops[k]]) if loops[k] else shapely.Polygon()
+        keep = shapely.intersection(shapely.union(region, measured), shapely.box(*box.ravel()))
+        rings = []
+        for poly in shapely.get_parts(keep):
+            if poly.geom_type != "Polygon" or poly.is_empty:
+                continue
+            poly = shapely.geometry.polygon.orient(poly, sign=1.0)  # outer loops counter-clockwise
+            rings.append(np.asarray(poly.exterior.coords)[:-1])
+            rings.extend(np.asarray(r.coords)[:-1] for r in poly.interiors)
+        loops[k] = rings
+        gaps = model.gaps(k)
+        report.append({"plane": int(k), "gaps": len(gaps), "gap_length": float(sum(g.length for g in gaps)),
+                       "area": float(keep.area - measured.area)})
+    curves = {k: [SimpleNamespace(closed=True, points2d=np.asarray(r, float)) for r in rs] for k, rs in loops.items()}
+    return _Stand(model.planes, curves), report
+
+
+class _Stand:
+    """The little of a model that :func:`~crossview.model.mesh.contours_to_mesh` reads."""
+
+    complete = True
+
+    def __init__(self, planes, curves):
+        self.planes = planes
+        self._curves = curves
+
+    def __len__(self):
+        return len(self.planes)
+
+    def __getitem__(self, k):
+        return self._curves[int(k)]
+
+    def plane_closed(self, k):
+        return True
+
+    @property
+    def closed_planes(self):
+        return len(self.planes)
