@@ -27,6 +27,10 @@ __all__ = ["Stock", "Toolpath", "toolpaths", "part_of"]
 #: step-down: the sections between two samples differ by less than the gouge tolerance
 #: on the tests' parts at this density (docs/machining.md).
 _SAMPLES_PER_MM = 10
+#: Sections are added between two samples while the boundary moves more than this between
+#: them (model units), down to _MIN_DZ of height apart.
+_MAX_MOVE = 0.1
+_MIN_DZ = 2e-3
 _QUAD_SEGS = 16  # buffer arcs: chord error R (1 - cos(pi / 64)), 0.0036 mm at R = 3
 _CLEARANCE = 2.0  # above the stock's top, model units: where rapids end and feeds begin
 #: A face is flat where the part's section at its height and the one this much above differ
@@ -49,7 +53,7 @@ class Toolpath(NamedTuple):
     safe_z: float
     summary: dict
     undercuts: list  # (height, area) where material hides under an overhang
-    unseen: list  # per open plane left as stock (allow_gaps): plane, gaps, gap_length, area (mm^2)
+    unseen: list  # per open plane (allow_gaps): plane, gaps, gap_length (model units), stock_area (mm^2: kept)
     setup: "Setup"  # the machine frame: rotation and scale from the model's
 
 
@@ -98,6 +102,26 @@ def _stock(spec, part: Solid, cavity: bool) -> Stock:
     return st
 
 
+def _moved(a, b) -> float:
+    """How far the boundary moves from one section to the next (Hausdorff distance between the
+    boundaries; inf where one of them is empty and the other not)."""
+    if a.is_empty and b.is_empty:
+        return 0.0
+    if a.is_empty or b.is_empty:
+        return math.inf
+    return float(shapely.hausdorff_distance(a.boundary, b.boundary))
+
+
+def _suffix_unions(sections) -> list:
+    """For each sample, the union of its section and all above it."""
+    out = [None] * len(sections)
+    acc = shapely.MultiPolygon()
+    for j in range(len(sections) - 1, -1, -1):
+        acc = shapely.union(acc, sections[j]) if not sections[j].is_empty else acc
+        out[j] = acc
+    return out
+
+
 class _Regions:
     """The part's sections at dense heights and the union of all above each (its shadow from
     +z): the tool's forbidden regions at any tip height come from them."""
@@ -108,13 +132,34 @@ class _Regions:
         self.H = H[(H >= z_lo - 1e-9) & (H <= z_hi + 1e-9)]
         # (a slice exactly at the part's top face holds nothing: manifold3d keeps the closed lower
         # half-space; the top is cut a hair below it)
-        self.S = [part.section(Plane([0.0, 0.0, float(min(h, z_hi - 1e-4))], [0.0, 0.0, 1.0])) for h in self.H]
-        shadow = [None] * len(self.H)
-        acc = shapely.MultiPolygon()
-        for j in range(len(self.H) - 1, -1, -1):
-            acc = shapely.union(acc, self.S[j]) if not self.S[j].is_empty else acc
-            shadow[j] = acc
-        self.shadow = shadow
+        cut = (lambda h: part.section(Plane([0.0, 0.0, float(min(h, z_hi - 1e-4))], [0.0, 0.0, 1.0])))
+        H, S = list(self.H), [cut(h) for h in self.H]
+        # Between two samples the surface may reach beyond both sections (a boundary that moves
+        # sideways sweeps what neither sample holds): where the boundary moves more than
+        # _MAX_MOVE between samples, samples are added in between, down to _MIN_DZ of height
+        # (a horizontal face: there the boundary jumps).
+        j = 0
+        moves = []
+        while j < len(H) - 1:
+            m = _moved(S[j], S[j + 1])
+            if H[j + 1] - H[j] > _MIN_DZ and m > _MAX_MOVE:
+                h = 0.5 * (H[j] + H[j + 1])
+                H.insert(j + 1, h)
+                S.insert(j + 1, cut(h))
+                continue
+            moves.append(min(m, _MAX_MOVE) if H[j + 1] - H[j] > _MIN_DZ else 0.0)
+            j += 1
+        moves.append(0.0)
+        self.H, self.S = np.array(H), S
+        # What is left between two samples reaches at most half the boundary's move beyond
+        # them (a boundary point moving straight between its two samples is within half its
+        # move of one of them): the sections the tool keeps clear of are grown by that much
+        # (a horizontal face's jump excepted: there the lower section holds what lies between).
+        # (under 0.01 it is left: half the gouge tolerance, and most samples of a wall)
+        margin = [0.5 * max(moves[j], moves[j - 1] if j else 0.0) for j in range(len(H))]
+        self.G = [g.buffer(m, quad_segs=_QUAD_SEGS) if m > 0.01 and not g.is_empty else g for g, m in zip(S, margin)]
+        self.shadow = _suffix_unions(S)
+        self._kept = _suffix_unions(self.G)  # (the tool keeps clear of these)
 
     def forbidden(self, z: float, tool: Tool, extra: float, above: float | None = None):
         """Where the tool's axis may not be with its tip at z: each section above z (or above
@@ -125,14 +170,15 @@ class _Regions:
         rc = tool.corner
         j = j0
         while j < len(self.H) and self.H[j] < z + rc:
-            if not self.S[j].is_empty:
+            if not self.G[j].is_empty:
                 # the radius a sample higher: the surface between two samples (a shallow slope
                 # runs far between them) stays outside the tool
-                r = float(tool.radius_at(min(self.H[j] - z + 1.0 / _SAMPLES_PER_MM, tool.corner)))
-                parts.append(self.S[j].buffer(r + extra, quad_segs=_QUAD_SEGS))
+                nxt = self.H[j + 1] if j + 1 < len(self.H) else self.H[j] + 1.0 / _SAMPLES_PER_MM
+                r = float(tool.radius_at(min(nxt - z, tool.corner)))
+                parts.append(self.G[j].buffer(r + extra, quad_segs=_QUAD_SEGS))
             j += 1
-        if j < len(self.H) and not self.shadow[j].is_empty:
-            parts.append(self.shadow[j].buffer(tool.radius + extra, quad_segs=_QUAD_SEGS))
+        if j < len(self.H) and not self._kept[j].is_empty:
+            parts.append(self._kept[j].buffer(tool.radius + extra, quad_segs=_QUAD_SEGS))
         return shapely.union_all(parts) if parts else shapely.MultiPolygon()
 
     def undercuts(self, min_area: float, slack: float):
@@ -376,8 +422,8 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
 
 
 def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, outline, step, block):
-    """Face what the level below leaves exposed to the tool at z: the part's material at z_below
-    with nothing at z or above it (the top of a face between two waterlines, a top cap), where a
+    """Face what the level below leaves exposed to the tool at z: the part's material from z_below
+    up with nothing at z or above it (the top of a face between two waterlines, a top cap), where a
     disc of half the tool's radius fits. With its bottom at z the tool cuts nothing lower, so
     the face keeps at most the levels' spacing; waterlines alone only outline such areas."""
     j = int(np.searchsorted(regions.H, z_below - 1e-9))
@@ -385,7 +431,9 @@ def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, o
     if j >= len(regions.H):
         return
     above = regions.shadow[k] if k < len(regions.H) else shapely.MultiPolygon()
-    exposed = shapely.difference(regions.S[j], above) if not above.is_empty else regions.S[j]
+    # (everything between the two levels, not only the section at the lower: a sliver of
+    # material may lie wholly between them)
+    exposed = shapely.difference(regions.shadow[j], above) if not above.is_empty else regions.shadow[j]
     if exposed.is_empty or exposed.buffer(-tool.radius / 2).is_empty:
         return
     # (the tool's bottom at z cuts nothing above z + _FACE_EPS: the sections from there up forbid)

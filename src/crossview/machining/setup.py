@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
+import shapely.ops
 
 from ..errors import InputError, ModelIncompleteError
 from ..model.unseen import unseen_region
@@ -79,7 +80,7 @@ def part_solid(model, setup: Setup, allow_gaps: bool = False, stock_margin: floa
 
         mesh = contours_to_mesh(filled)
         for u in unseen:
-            u["area"] *= setup.scale ** 2
+            u["stock_area"] *= setup.scale ** 2
     M = np.hstack([setup.scale * setup.rotation, np.zeros((3, 1))])
     part = from_triangles(mesh.vertices, mesh.faces, name="the model").transformed(M)
     return part, unseen
@@ -104,21 +105,53 @@ def _filled(model, open_planes, margin, cell):
                           for j in range(len(model.planes)) for c in model[j]])
         box = np.array([allp.min(axis=0) - margin, allp.max(axis=0) + margin])
         region = unseen_region(model, k, box, cell)
-        measured = shapely.union_all([shapely.Polygon(p) for p in loops[k]]) if loops[k] else shapely.Polygon()
+        measured = _loops_region(loops[k])
         keep = shapely.intersection(shapely.union(region, measured), shapely.box(*box.ravel()))
-        rings = []
-        for poly in shapely.get_parts(keep):
-            if poly.geom_type != "Polygon" or poly.is_empty:
-                continue
-            poly = shapely.geometry.polygon.orient(poly, sign=1.0)  # outer loops counter-clockwise
-            rings.append(np.asarray(poly.exterior.coords)[:-1])
-            rings.extend(np.asarray(r.coords)[:-1] for r in poly.interiors)
-        loops[k] = rings
+        # closed by a cell (the cells' corners that touch diagonally: the mesh's loops must not
+        # touch one another) and rid of the grid's collinear vertices
+        keep = keep.buffer(cell, quad_segs=4).buffer(-cell, quad_segs=4).simplify(cell / 10)
+        keep = _one_loop(keep, cell)
+        loops[k] = [np.asarray(shapely.geometry.polygon.orient(keep, sign=1.0).exterior.coords)[:-1]]
         gaps = model.gaps(k)
         report.append({"plane": int(k), "gaps": len(gaps), "gap_length": float(sum(g.length for g in gaps)),
-                       "area": float(keep.area - measured.area)})
+                       "stock_area": float(keep.area)})
     curves = {k: [SimpleNamespace(closed=True, points2d=np.asarray(r, float)) for r in rs] for k, rs in loops.items()}
     return _Stand(model.planes, curves), report
+
+
+def _one_loop(region, cell):
+    """One polygon without holes holding ``region``: its holes filled and its islands joined
+    to the largest part by corridors two cells wide. More stock is kept, never less; and
+    the mesh's tiling meets one loop on the plane, whatever its neighbours hold (islands of
+    unseen space beside the part tile badly against them)."""
+    parts = sorted((p for p in shapely.get_parts(region) if p.geom_type == "Polygon" and p.area > cell * cell),
+                   key=lambda p: -p.area)
+    if not parts:
+        raise ModelIncompleteError("machine --allow-gaps: an open plane's unseen region is empty")
+    main = shapely.Polygon(parts[0].exterior)
+    for p in parts[1:]:
+        p = shapely.Polygon(p.exterior)
+        if shapely.within(p, main):
+            continue
+        a, b = shapely.ops.nearest_points(main, p)
+        corridor = shapely.LineString([a, b]).buffer(cell, quad_segs=2)
+        main = shapely.union_all([main, p, corridor])
+        main = shapely.Polygon(max(shapely.get_parts(main), key=lambda q: q.area).exterior)
+    # a ring that touches itself (GEOS's offsets may pinch) shares a vertex the mesh cannot
+    # tell apart: grown a hair, the pinch closes (into a hole, filled) or opens
+    main = main.buffer(cell / 20, quad_segs=2)
+    main = shapely.Polygon(max(shapely.get_parts(main), key=lambda q: q.area).exterior)
+    return shapely.remove_repeated_points(main.simplify(cell / 20), cell / 100)
+
+
+def _loops_region(loops):
+    """The material the closed loops bound (even-odd: a loop inside another is a hole), made
+    valid (a measured loop may touch itself)."""
+    region = shapely.Polygon()
+    for p in loops:
+        if len(p) >= 3:
+            region = shapely.symmetric_difference(region, shapely.make_valid(shapely.Polygon(p)))
+    return region
 
 
 class _Stand:
