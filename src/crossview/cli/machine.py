@@ -29,6 +29,8 @@ def register(sub) -> None:
                    help="the model's axis that faces the spindle (default +z)")
     p.add_argument("--scale", type=float, default=1.0, metavar="F",
                    help="machine the part F times the model's size (the model's units converted to mm first)")
+    p.add_argument("--conventional", action="store_true",
+                   help="conventional milling (every ring reversed; climb milling with M3 by default)")
     p.add_argument("--allow-gaps", action="store_true",
                    help="machine a model with gaps, keeping what no view saw empty on its open planes as stock")
     p.add_argument("-o", "--output", metavar="PART.ngc", required=True)
@@ -52,7 +54,8 @@ def run(args) -> int:
         model = db.model()
     tp = toolpaths(model, tool, stock=args.stock, step_down=args.step_down, stepover=args.stepover,
                    allowance=args.allowance, finish=not args.no_finish, cavity=args.cavity, flip=args.flip,
-                   up=args.up, scale=args.scale, allow_gaps=args.allow_gaps)
+                   up=args.up, scale=args.scale, allow_gaps=args.allow_gaps,
+                   climb=not args.conventional)
     write_gcode(tp, out, name=Path(args.model).name)
     save_png(path_picture(tp), out.with_suffix(".png"))
     s = tp.summary

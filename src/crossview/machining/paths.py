@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 
 from ..errors import InputError, ModelIncompleteError
 from ..geometry import Plane
@@ -27,10 +28,9 @@ __all__ = ["Stock", "Toolpath", "toolpaths", "part_of"]
 #: step-down: the sections between two samples differ by less than the gouge tolerance
 #: on the tests' parts at this density (docs/machining.md).
 _SAMPLES_PER_MM = 10
-#: Sections are added between two samples while the boundary moves more than this between
-#: them (model units), down to _MIN_DZ of height apart.
-_MAX_MOVE = 0.1
-_MIN_DZ = 2e-3
+#: The sections' sideways shift between samples counted in their margins at most (model
+#: units; docs/machining.md).
+_MAX_SHIFT = 0.1
 _QUAD_SEGS = 16  # buffer arcs: chord error R (1 - cos(pi / 64)), 0.0036 mm at R = 3
 _CLEARANCE = 2.0  # above the stock's top, model units: where rapids end and feeds begin
 #: A face is flat where the part's section at its height and the one this much above differ
@@ -103,13 +103,30 @@ def _stock(spec, part: Solid, cavity: bool) -> Stock:
 
 
 def _moved(a, b) -> float:
-    """How far the boundary moves from one section to the next (Hausdorff distance between the
-    boundaries; inf where one of them is empty and the other not)."""
-    if a.is_empty and b.is_empty:
-        return 0.0
+    """How far the boundary moves sideways from one section to the next: the lesser of how
+    far each reaches beyond the other (at their boundaries' vertices, to within 0.05). A
+    section that only grows or only shrinks (a slope, a face) moves 0: the larger one holds
+    what lies between; one that shifts or turns moves by about its shift."""
     if a.is_empty or b.is_empty:
-        return math.inf
-    return float(shapely.hausdorff_distance(a.boundary, b.boundary))
+        return 0.0
+    pa, pb = shapely.get_coordinates(a.boundary), shapely.get_coordinates(b.boundary)
+    shapely.prepare(a)
+    shapely.prepare(b)
+    out_b = pb[~shapely.contains_xy(a, pb[:, 0], pb[:, 1])]  # b's vertices outside a
+    if not len(out_b):
+        return 0.0
+    out_a = pa[~shapely.contains_xy(b, pa[:, 0], pa[:, 1])]
+    if not len(out_a):
+        return 0.0
+    return min(_reach(out_b, a), _reach(out_a, b))
+
+
+def _reach(points, region) -> float:
+    """The farthest of ``points`` (outside ``region``) from it: its boundary as points 0.1
+    apart in a k-d tree (GEOS's point-to-polygon distance, a point at a time, is far slower)."""
+    edge = shapely.get_coordinates(shapely.segmentize(region.boundary, 0.1))
+    d, _ = cKDTree(edge).query(points)
+    return float(d.max())
 
 
 def _suffix_unions(sections) -> list:
@@ -134,29 +151,16 @@ class _Regions:
         # half-space; the top is cut a hair below it)
         cut = (lambda h: part.section(Plane([0.0, 0.0, float(min(h, z_hi - 1e-4))], [0.0, 0.0, 1.0])))
         H, S = list(self.H), [cut(h) for h in self.H]
-        # Between two samples the surface may reach beyond both sections (a boundary that moves
-        # sideways sweeps what neither sample holds): where the boundary moves more than
-        # _MAX_MOVE between samples, samples are added in between, down to _MIN_DZ of height
-        # (a horizontal face: there the boundary jumps).
-        j = 0
-        moves = []
-        while j < len(H) - 1:
-            m = _moved(S[j], S[j + 1])
-            if H[j + 1] - H[j] > _MIN_DZ and m > _MAX_MOVE:
-                h = 0.5 * (H[j] + H[j + 1])
-                H.insert(j + 1, h)
-                S.insert(j + 1, cut(h))
-                continue
-            moves.append(min(m, _MAX_MOVE) if H[j + 1] - H[j] > _MIN_DZ else 0.0)
-            j += 1
-        moves.append(0.0)
+        # Between two samples the surface may reach beyond both sections: a boundary that
+        # shifts sideways sweeps what neither sample holds.
+        moves = [_moved(S[j], S[j + 1]) for j in range(len(H) - 1)] + [0.0]
         self.H, self.S = np.array(H), S
-        # What is left between two samples reaches at most half the boundary's move beyond
-        # them (a boundary point moving straight between its two samples is within half its
-        # move of one of them): the sections the tool keeps clear of are grown by that much
-        # (a horizontal face's jump excepted: there the lower section holds what lies between).
-        # (under 0.01 it is left: half the gouge tolerance, and most samples of a wall)
-        margin = [0.5 * max(moves[j], moves[j - 1] if j else 0.0) for j in range(len(H))]
+        # A boundary point moving straight between its two samples is within half its move of
+        # one of them, so each section the tool keeps clear of is grown by half the larger
+        # shift to its neighbours (at most _MAX_SHIFT / 2: a wider shift is a near-horizontal
+        # fin, and growing by half of it would shut the tool out of its surroundings; under
+        # 0.01 it is left: half the gouge tolerance).
+        margin = [0.5 * min(max(moves[j], moves[j - 1] if j else 0.0), _MAX_SHIFT) for j in range(len(H))]
         self.G = [g.buffer(m, quad_segs=_QUAD_SEGS) if m > 0.01 and not g.is_empty else g for g, m in zip(S, margin)]
         self.shadow = _suffix_unions(S)
         self._kept = _suffix_unions(self.G)  # (the tool keeps clear of these)
@@ -194,15 +198,16 @@ class _Regions:
         return out
 
 
-def _rings(geom, holes_too: bool = True):
+def _rings(geom, holes_too: bool = True, climb: bool = True):
     """Boundary rings of a polygonal geometry, each (N, 2) closed (first = last), oriented for
     climb milling with a clockwise spindle: outer rings clockwise, holes counter-clockwise
-    (the material on the tool's right)."""
+    (the region outside a region's outer ring on the tool's left); reversed for conventional
+    milling."""
     out = []
     for p in shapely.get_parts(geom):
         if p.is_empty or p.geom_type != "Polygon":
             continue
-        p = shapely.geometry.polygon.orient(p, sign=-1.0)  # exterior clockwise, holes counter-clockwise
+        p = shapely.geometry.polygon.orient(p, sign=-1.0 if climb else 1.0)
         out.append(np.asarray(p.exterior.coords))
         if holes_too:
             out.extend(np.asarray(r.coords) for r in p.interiors)
@@ -293,7 +298,8 @@ def _finish_loop(w: _Writer, ring, z, forbidden, lead_r):
 
 def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover: float = 0.4,
               allowance: float = 0.3, finish: bool = True, cavity: bool = False, flip: bool = False,
-              up: str = "+z", scale: float = 1.0, allow_gaps: bool = False, feeds=None) -> Toolpath:
+              up: str = "+z", scale: float = 1.0, allow_gaps: bool = False, climb: bool = True,
+              feeds=None) -> Toolpath:
     """Roughing and finishing toolpaths for a 3-axis mill from +z.
 
     Parameters
@@ -325,6 +331,9 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     allow_gaps : bool
         Machine a model with gaps: on each open plane, what no view has seen empty is kept as
         stock (``Toolpath.unseen`` lists those planes).
+    climb : bool
+        Climb milling with a clockwise spindle (M3): each finishing pass with the part on the
+        tool's right; False reverses every ring (conventional milling).
     feeds : dict, optional
         ``cut``, ``plunge`` (mm / min), ``rapid``, ``spindle`` (rpm).
 
@@ -387,7 +396,7 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
             g = A.buffer(-k * step, quad_segs=_QUAD_SEGS) if k else A
             if g.is_empty:
                 break
-            loops.extend(_rings(g))
+            loops.extend(_rings(g, climb=climb))
             k += 1
             if k > 10000:
                 break
@@ -406,11 +415,11 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     face_step = step if rc == 0 else min(step, 2 * math.sqrt(max(2 * rc * _FACE_SCALLOP - _FACE_SCALLOP ** 2, 0.0)))
     for n, z in enumerate(fin_levels):  # (from the top down)
         if n == 0:  # the top: what lies right under the highest waterline (a top cap)
-            _face(w, regions, z, z, tool, outline, face_step, block)
+            _face(w, regions, z, z, tool, outline, face_step, block, climb)
         if n + 1 < len(fin_levels):
-            _face(w, regions, z, fin_levels[n + 1], tool, outline, face_step, block)
+            _face(w, regions, z, fin_levels[n + 1], tool, outline, face_step, block, climb)
         F = regions.forbidden(z, tool, 0.0)
-        for r in _rings(F):
+        for r in _rings(F, climb=climb):
             if shapely.intersects(shapely.LineString(r), block):  # (a cavity's block: its outside is air)
                 _finish_loop(w, r, z, F, 0.5 * tool.radius)
     if w.at is not None:
@@ -421,7 +430,7 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     return Toolpath(moves, w.kinds, tool, st, safe, {**summary, "feeds": feeds}, under, unseen, setup)
 
 
-def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, outline, step, block):
+def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, outline, step, block, climb):
     """Face what the level below leaves exposed to the tool at z: the part's material from z_below
     up with nothing at z or above it (the top of a face between two waterlines, a top cap), where a
     disc of half the tool's radius fits. With its bottom at z the tool cuts nothing lower, so
@@ -444,7 +453,7 @@ def _face(w: _Writer, regions: _Regions, z: float, z_below: float, tool: Tool, o
         g = target.buffer(-n * step, quad_segs=_QUAD_SEGS) if n else target
         if g.is_empty:
             break
-        for r in _rings(g):
+        for r in _rings(g, climb=climb):
             if shapely.distance(shapely.LineString(r), block) < tool.radius:
                 w.travel_to(float(r[0, 0]), float(r[0, 1]), z)
                 w.polyline(r[1:], z, "finish")
