@@ -16,10 +16,10 @@ import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
-from ..errors import InputError, ModelIncompleteError
+from ..errors import InputError
 from ..geometry import Plane
-from ..solids import Solid, box, from_triangles
-from .setup import UP_AXES, Setup, machine_frame, part_solid
+from ..solids import Solid, box
+from .setup import Setup, machine_frame, part_solid
 from .tools import Tool
 
 __all__ = ["Stock", "Toolpath", "toolpaths", "part_of"]

@@ -17,7 +17,7 @@ import shapely.ops
 
 from ..errors import InputError, ModelIncompleteError
 from ..model.unseen import unseen_region
-from ..solids import Solid, from_triangles
+from ..solids import from_triangles
 
 __all__ = ["Setup", "machine_frame", "part_solid", "UP_AXES"]
 
