@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import shapely
 import pytest
 from numba import njit, prange
 
@@ -499,3 +500,20 @@ def test_cli_machine_writes_the_program_and_refuses_bad_options(tmp_path, seed_m
                             str(tmp_path / "bad.ngc")], capture_output=True, text=True)
         assert r.returncode == 2 and key in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert not (tmp_path / "bad.ngc").exists()
+
+
+def test_unseen_region_holds_what_no_view_saw_empty():
+    """One view of the seed from +y: on the plane z = 30.25 the space in front of the cone is
+    seen empty, the cone's inside and the space behind it are not; bad bounds are refused."""
+    from crossview.model import unseen_region
+
+    scene = cv.load_scene(ROOT / "examples" / "seed.toml")
+    model = cv.CrossSectionModel(cv.parse_planes("z:0.25:59.75:0.5"))
+    model.update(scene.scan_sensor(scene.sensors[0]))  # (at y = 282, looking at the origin)
+    k = 60  # z = 30.25: the cone's section there has radius 29.9
+    region = unseen_region(model, k, [[-60, -60], [60, 60]], 1.0)
+    inside = lambda x, y: bool(shapely.contains_xy(region, x, y))  # noqa: E731
+    assert not inside(0.0, 45.0) and not inside(-20.0, 40.0)  # in front of the cone, seen through
+    assert inside(0.0, 0.0) and inside(0.0, -45.0)  # inside it, and hidden behind it
+    with pytest.raises(cv.InputError, match="bounds"):
+        unseen_region(model, k, [[0, 0], [-1, 1]], 1.0)
