@@ -94,16 +94,15 @@ def _filled(model, open_planes, margin, cell):
     if not isinstance(model.planes, ParallelPlanes):
         raise InputError("machine --allow-gaps: needs a parallel plane family")
     loops = {k: [c.points2d for c in model[k] if c.closed] for k in range(len(model.planes))}
+    # the box of everything measured, on every plane (the planes of a parallel family share
+    # their u and v axes, so a point's plane coordinates are the same on each)
+    allp = np.vstack([c.points2d for j in range(len(model.planes)) for c in model[j]])
+    box = np.array([allp.min(axis=0) - margin, allp.max(axis=0) + margin])
     report = []
     for k in open_planes:
-        pts = [c.points2d for c in model[k]]
-        if not pts:
+        if not len(model[k]):
             raise ModelIncompleteError(f"machine --allow-gaps: plane {k} holds no contour at all; the model "
                                        f"says nothing about the material there")
-        # the box of everything measured, on every plane, seen in this plane's coordinates
-        allp = np.vstack([model.planes[k].to_2d(model.planes[j].to_3d(c.points2d))
-                          for j in range(len(model.planes)) for c in model[j]])
-        box = np.array([allp.min(axis=0) - margin, allp.max(axis=0) + margin])
         region = unseen_region(model, k, box, cell)
         measured = _loops_region(loops[k])
         keep = shapely.intersection(shapely.union(region, measured), shapely.box(*box.ravel()))
