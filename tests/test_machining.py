@@ -412,10 +412,6 @@ def bunny_model():
     return model
 
 
-@pytest.mark.xfail(reason="measured 2026-12-19: a gouge of 0.045 mm (flat) next to the open planes' filled "
-                          "loops, where the lofted mesh between a filled loop and its neighbours bulges between the "
-                          "0.1 mm sections; denser sampling there removed it (0.005 mm) but took minutes "
-                          "(docs/machining.md)", strict=False)
 @pytest.mark.parametrize("tool", [Tool("flat", 6), Tool("ball", 6)], ids=["flat", "ball"])
 def test_the_bunny_scaled_to_100_mm(bunny_model, tool):
     """The bunny (Stanford's scans, in metres; 137 of its 141 planes closed) machined standing

@@ -14,24 +14,15 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..geometry import Plane
 from ..solids import Solid, box
+from .regions import QUAD_SEGS as _QUAD_SEGS, Regions as _Regions
 from .setup import Setup, machine_frame, part_solid
 from .tools import Tool
 
 __all__ = ["Stock", "Toolpath", "toolpaths", "part_of"]
 
-#: Heights at which the part is sliced to build the tool's forbidden regions, per unit of
-#: step-down: the sections between two samples differ by less than the gouge tolerance
-#: on the tests' parts at this density (docs/machining.md).
-_SAMPLES_PER_MM = 10
-#: The sections' sideways shift between samples counted in their margins at most (model
-#: units; docs/machining.md).
-_MAX_SHIFT = 0.1
-_QUAD_SEGS = 16  # buffer arcs: chord error R (1 - cos(pi / 64)), 0.0036 mm at R = 3
 _CLEARANCE = 2.0  # above the stock's top, model units: where rapids end and feeds begin
 #: A face is flat where the part's section at its height and the one this much above differ
 #: by an area (facing cuts down to the face and no deeper than this into a slope).
@@ -100,102 +91,6 @@ def _stock(spec, part: Solid, cavity: bool) -> Stock:
     if np.any(st.lo > lo + 1e-9) or np.any(st.hi < hi - 1e-9):
         raise InputError(f"--stock: {spec!r}: the block does not hold the part ({np.ptp([lo, hi], axis=0).round(3).tolist()})")
     return st
-
-
-def _moved(a, b) -> float:
-    """How far the boundary moves sideways from one section to the next: the lesser of how
-    far each reaches beyond the other (at their boundaries' vertices, to within 0.05). A
-    section that only grows or only shrinks (a slope, a face) moves 0: the larger one holds
-    what lies between; one that shifts or turns moves by about its shift."""
-    if a.is_empty or b.is_empty:
-        return 0.0
-    pa, pb = shapely.get_coordinates(a.boundary), shapely.get_coordinates(b.boundary)
-    shapely.prepare(a)
-    shapely.prepare(b)
-    out_b = pb[~shapely.contains_xy(a, pb[:, 0], pb[:, 1])]  # b's vertices outside a
-    if not len(out_b):
-        return 0.0
-    out_a = pa[~shapely.contains_xy(b, pa[:, 0], pa[:, 1])]
-    if not len(out_a):
-        return 0.0
-    return min(_reach(out_b, a), _reach(out_a, b))
-
-
-def _reach(points, region) -> float:
-    """The farthest of ``points`` (outside ``region``) from it: its boundary as points 0.1
-    apart in a k-d tree (GEOS's point-to-polygon distance, a point at a time, is far slower)."""
-    edge = shapely.get_coordinates(shapely.segmentize(region.boundary, 0.1))
-    d, _ = cKDTree(edge).query(points)
-    return float(d.max())
-
-
-def _suffix_unions(sections) -> list:
-    """For each sample, the union of its section and all above it."""
-    out = [None] * len(sections)
-    acc = shapely.MultiPolygon()
-    for j in range(len(sections) - 1, -1, -1):
-        acc = shapely.union(acc, sections[j]) if not sections[j].is_empty else acc
-        out[j] = acc
-    return out
-
-
-class _Regions:
-    """The part's sections at dense heights and the union of all above each (its shadow from
-    +z): the tool's forbidden regions at any tip height come from them."""
-
-    def __init__(self, part: Solid, z_lo: float, z_hi: float, extra_heights):
-        n = max(2, int(math.ceil((z_hi - z_lo) * _SAMPLES_PER_MM)) + 1)
-        H = np.unique(np.concatenate([np.linspace(z_lo, z_hi, n), np.asarray(extra_heights, float)]))
-        self.H = H[(H >= z_lo - 1e-9) & (H <= z_hi + 1e-9)]
-        # (a slice exactly at the part's top face holds nothing: manifold3d keeps the closed lower
-        # half-space; the top is cut a hair below it)
-        cut = (lambda h: part.section(Plane([0.0, 0.0, float(min(h, z_hi - 1e-4))], [0.0, 0.0, 1.0])))
-        H, S = list(self.H), [cut(h) for h in self.H]
-        # Between two samples the surface may reach beyond both sections: a boundary that
-        # shifts sideways sweeps what neither sample holds.
-        moves = [_moved(S[j], S[j + 1]) for j in range(len(H) - 1)] + [0.0]
-        self.H, self.S = np.array(H), S
-        # A boundary point moving straight between its two samples is within half its move of
-        # one of them, so each section the tool keeps clear of is grown by half the larger
-        # shift to its neighbours (at most _MAX_SHIFT / 2: a wider shift is a near-horizontal
-        # fin, and growing by half of it would shut the tool out of its surroundings; under
-        # 0.01 it is left: half the gouge tolerance).
-        margin = [0.5 * min(max(moves[j], moves[j - 1] if j else 0.0), _MAX_SHIFT) for j in range(len(H))]
-        self.G = [g.buffer(m, quad_segs=_QUAD_SEGS) if m > 0.01 and not g.is_empty else g for g, m in zip(S, margin)]
-        self.shadow = _suffix_unions(S)
-        self._kept = _suffix_unions(self.G)  # (the tool keeps clear of these)
-
-    def forbidden(self, z: float, tool: Tool, extra: float, above: float | None = None):
-        """Where the tool's axis may not be with its tip at z: each section above z (or above
-        ``above``, for a tool that may graze a face) grown by the tool's radius at that height
-        (plus ``extra``)."""
-        j0 = int(np.searchsorted(self.H, (z if above is None else above) - 1e-9))
-        parts = []
-        rc = tool.corner
-        j = j0
-        while j < len(self.H) and self.H[j] < z + rc:
-            if not self.G[j].is_empty:
-                # the radius a sample higher: the surface between two samples (a shallow slope
-                # runs far between them) stays outside the tool
-                nxt = self.H[j + 1] if j + 1 < len(self.H) else self.H[j] + 1.0 / _SAMPLES_PER_MM
-                r = float(tool.radius_at(min(nxt - z, tool.corner)))
-                parts.append(self.G[j].buffer(r + extra, quad_segs=_QUAD_SEGS))
-            j += 1
-        if j < len(self.H) and not self._kept[j].is_empty:
-            parts.append(self._kept[j].buffer(tool.radius + extra, quad_segs=_QUAD_SEGS))
-        return shapely.union_all(parts) if parts else shapely.MultiPolygon()
-
-    def undercuts(self, min_area: float, slack: float):
-        """(height, area) where the part overhangs: space under material above, unreachable from
-        +z (overhangs thinner than ``slack`` are the mesh's, not the part's)."""
-        out = []
-        for j in range(len(self.H) - 1):
-            if self.shadow[j + 1].is_empty:
-                continue
-            a = shapely.difference(self.shadow[j + 1], self.S[j].buffer(slack)).area
-            if a > min_area:
-                out.append((float(self.H[j]), float(a)))
-        return out
 
 
 def _rings(geom, holes_too: bool = True, climb: bool = True):
@@ -387,9 +282,17 @@ def toolpaths(model, tool: Tool, stock="auto", step_down: float = 0.5, stepover:
     block = shapely.box(st.lo[0], st.lo[1], st.hi[0], st.hi[1])
     edge = shapely.boundary(block)
     z_prev = top
+    A_prev = None
     for z in levels:
         F = regions.forbidden(z, tool, allowance)
         A = shapely.difference(outline, F)
+        # Each level's region within the one above's: true of the exact offsets (more material
+        # lies above a lower level), but GEOS's buffers are exact to about 0.02 mm only, and a
+        # ring reaching beyond the level above's by that much cuts a sliver as tall as every
+        # level above it at once.
+        if A_prev is not None:
+            A = shapely.intersection(A, A_prev)
+        A_prev = A
         loops = []
         k = 0
         while True:
