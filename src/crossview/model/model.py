@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -194,17 +194,50 @@ class CrossSectionModel:
         if sections is None:
             sections = extract_sections(view, self.planes)
         t1 = time.perf_counter()
-        sigma_r = range_sigma(view)
-        gaps_before = len(self.gaps())
-        step = view.device.angular_step()
-
         # The view's free-space map (a numba scatter over its pixels) and, for a view new for
         # certain, its content hash are made on the second thread while this one fuses the
         # planes (Python, one core).
         pending_key = worker("aside").submit(self.view_hash, view) if key is None else None
         pending_free = worker("aside").submit(FreeSpaceMap.from_view, view) if view.ranges.size >= _ASIDE_MIN else None
-        new_by_plane = observations(sections, self.planes, view, step, sigma_r)
+        new_by_plane = observations(sections, self.planes, view, view.device.angular_step(), range_sigma(view))
+        free = pending_free if pending_free is not None else (lambda: FreeSpaceMap.from_view(view))
+        summary = self.fuse_observed(view.name, view.units, new_by_plane, free,
+                                     key if pending_key is None else pending_key, quick)
+        return replace(summary, seconds_extract=t1 - t0, seconds_fuse=time.perf_counter() - t1)
 
+    def fuse_observed(self, name: str, units: str, new_by_plane: dict, free, key, quick: str | None = None
+                      ) -> UpdateSummary:
+        """Fuse one view given as its observations: the second half of :meth:`update`, for a
+        view prepared elsewhere (another process or machine; crossview.distributed).
+
+        Parameters
+        ----------
+        name, units : str
+            The view's name and units.
+        new_by_plane : dict
+            {plane index: [Piece, ...]}, the view's curves as observations
+            (crossview.model.observe.observations); planes left out get nothing from this view.
+        free : FreeSpaceMap, None, a callable or a future of one
+            The view's free-space map (None: the view gives no map).
+        key : str or a future of one
+            The view's content hash (:meth:`view_hash`).
+        quick : str, optional
+            Its fingerprint (:meth:`view_fingerprint`).
+
+        Notes
+        -----
+        Each plane is fused from its own observations and the views' free-space maps only:
+        a model given only some planes' observations holds, on those planes, exactly what the
+        model given them all holds (the distributed fusion relies on it).
+        """
+        if self.units is None:
+            self.units = units
+        elif units != self.units:
+            raise InputError(f"view {name!r}: units {units!r} differ from the model's {self.units!r}")
+        if isinstance(key, str) and key in self._seen:
+            return UpdateSummary(name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+        t1 = time.perf_counter()
+        gaps_before = len(self.gaps())
         grew = set()  # planes whose pieces this view extended, joined or added to
 
         def fuse_plane(k):
@@ -231,20 +264,23 @@ class CrossSectionModel:
             return added, new_len
 
         results = [fuse_plane(k) for k in new_by_plane]
-        free = pending_free.result() if pending_free is not None else FreeSpaceMap.from_view(view)
+        if hasattr(free, "result"):
+            free = free.result()
+        elif callable(free):
+            free = free()
         if free is not None:
             self._free.append(free)
         self._carve(grew)
         self._tidied = [{id(p): (p, p.pts) for p in ps} for ps in self._pieces]
         added = sum(a for a, _ in results)
         new_len = sum(g for _, g in results)
-        self._seen.append(key if pending_key is None else pending_key.result())
+        self._seen.append(key.result() if hasattr(key, "result") else key)
         self._quick.append(quick)
-        self.views.append(view.name)
+        self.views.append(name)
         self._mesh = None
         t2 = time.perf_counter()
         closed = max(gaps_before - len(self.gaps()), 0)  # (also fills the gap cache for completeness)
-        return UpdateSummary(view.name, False, t1 - t0, t2 - t1, added, new_len, closed, self.completeness)
+        return UpdateSummary(name, False, 0.0, t2 - t1, added, new_len, closed, self.completeness)
 
     # -- state (for the database) ------------------------------------------------------
 

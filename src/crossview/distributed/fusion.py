@@ -1,0 +1,147 @@
+"""The model from many scans on Dask distributed: each scan read and its sections extracted
+on a worker (a map: scans never pass through the client), each block of planes fused on a
+worker view by view in the scans' order (a reduce by plane block), the client given only the
+fused contours and the views' free-space maps.
+
+The result is the serial model's: a plane is fused from its own observations and the views'
+free-space maps only (CrossSectionModel.fuse_observed), so a model given one block's
+observations holds on that block exactly what the model given them all holds.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["fuse_distributed", "plane_blocks"]
+
+
+class _Prepared(NamedTuple):
+    """One view as the fusion takes it (made on a worker)."""
+
+    name: str
+    units: str
+    key: str
+    quick: str
+    observed: dict  # {plane: [Piece, ...]}
+    free: object  # FreeSpaceMap or None
+
+
+def plane_blocks(n_planes: int, n_blocks: int) -> list:
+    """Contiguous plane ranges ``(start, stop)``, ``n_blocks`` of them (fewer when there are
+    fewer planes), sizes differing by one at most."""
+    if not (isinstance(n_blocks, (int, np.integer)) and n_blocks >= 1):
+        raise InputError(f"blocks: must be a positive whole number, got {n_blocks!r}")
+    n = min(int(n_blocks), max(int(n_planes), 1))
+    edges = np.linspace(0, n_planes, n + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _prepare(source, planes) -> list:
+    """The views of one file (or one view object), each extracted and turned into
+    observations, with its free-space map and content hash (runs on a worker)."""
+    from ..model import CrossSectionModel
+    from ..model.carving import FreeSpaceMap
+    from ..model.observe import observations, range_sigma
+    from ..rangeimage import RangeImage
+    from ..sections import extract_sections
+
+    if isinstance(source, RangeImage):
+        views = [source]
+    else:
+        from ..scene import load_views
+
+        views, _ = load_views([source])
+    out = []
+    for view in views:
+        sections = extract_sections(view, planes)
+        observed = observations(sections, planes, view, view.device.angular_step(), range_sigma(view))
+        out.append(_Prepared(view.name, view.units, CrossSectionModel.view_hash(view),
+                             CrossSectionModel.view_fingerprint(view), observed, FreeSpaceMap.from_view(view)))
+    return out
+
+
+def _block_part(prepared: list, i: int, block) -> _Prepared:
+    """View ``i`` of a file, its observations cut to the planes of ``block``."""
+    p = prepared[i]
+    a, b = block
+    return p._replace(observed={k: v for k, v in p.observed.items() if a <= k < b})
+
+
+def _count(prepared: list) -> int:
+    return len(prepared)
+
+
+def _new_model(planes):
+    from ..model import CrossSectionModel
+
+    return CrossSectionModel(planes)
+
+
+def _fuse(model, part: _Prepared):
+    """One view into one block's model (in place: a rerun of this task, after a lost worker,
+    meets the view's hash in the model and changes nothing)."""
+    model.fuse_observed(part.name, part.units, part.observed, part.free, part.key, part.quick)
+    return model
+
+
+def _block_state(model, block) -> dict:
+    """The pieces of a block's planes as arrays (the model's state, those planes only)."""
+    a, b = block
+    t = model.table()
+    t = t.take((t.plane >= a) & (t.plane < b))
+    return {"offsets": t.offsets, "plane": t.plane, "closed": t.closed, "ends": t.ends, "pts": t.points2d,
+            "w": t.columns["weight"], "fp": t.columns["footprint"], "sig": t.columns["sigma"]}
+
+
+def fuse_distributed(sources, planes, client, blocks: int | None = None):
+    """Fuse range-image files (or views) into one model on a Dask cluster.
+
+    Parameters
+    ----------
+    sources : sequence of str, Path or RangeImage
+        Files as ``crossview model`` reads them (each read on a worker), in fusion order.
+    planes : PlaneFamily
+    client : distributed.Client
+    blocks : int, optional
+        Blocks of planes fused apart (default: twice the cluster's worker threads).
+
+    Returns
+    -------
+    CrossSectionModel
+        Equal to the model fused serially from the same views in the same order.
+    """
+    from ..model import CrossSectionModel
+    from ..sections.planes import as_family
+
+    planes = as_family(planes)
+    if blocks is None:
+        blocks = max(1, 2 * sum(client.nthreads().values()))
+    spans = plane_blocks(len(planes), blocks)
+    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
+    counts = client.gather([client.submit(_count, f) for f in files])
+    states = [client.submit(_new_model, planes, pure=False) for _ in spans]
+    maps = []
+    for f, n in zip(files, counts):
+        for i in range(n):
+            for b, span in enumerate(spans):
+                part = client.submit(_block_part, f, i, span, pure=False)
+                states[b] = client.submit(_fuse, states[b], part, pure=False)
+            maps.append(client.submit(lambda prep, i=i: prep[i].free, f, pure=False))
+    head = client.submit(lambda m: (m.units, list(m._seen), list(m.views)), states[0], pure=False)
+    parts = client.gather([client.submit(_block_state, s, span, pure=False) for s, span in zip(states, spans)])
+    units, seen, names = head.result()
+    free = [m for m in client.gather(maps) if m is not None]
+    cat = (lambda key: np.concatenate([p[key] for p in parts]))
+    sizes = np.concatenate([np.diff(p["offsets"]) for p in parts])
+    from ..model.carving import maps_state
+
+    state = {"offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+             **{k: cat(k) for k in ("plane", "closed", "ends", "pts", "w", "fp", "sig")},
+             "seen": np.array(seen, dtype=str), "names": np.array(names, dtype=str), "units": np.array(units or ""),
+             **maps_state(free)}
+    return CrossSectionModel.from_state(planes, state)
+
