@@ -84,6 +84,11 @@ def register(sub) -> None:
     p.add_argument("inputs", nargs="+", metavar="SCENE_OR_VIEWS")
     add_planes_options(p)
     p.add_argument("-o", "--output", metavar="MODEL", required=True)
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="run on Dask distributed: a local cluster of N worker processes (docs/distributed.md)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask scheduler (tcp://host:8786)")
     p.set_defaults(run=run_model)
 
 
@@ -278,6 +283,8 @@ def run_model(args) -> int:
     from ..scene import load_views
 
     planes = planes_of(args)
+    if args.workers is not None or args.scheduler is not None:
+        return _run_model_distributed(args, planes)
     items = []
     for path in args.inputs:
         views, _ = load_views([path])
@@ -286,7 +293,40 @@ def run_model(args) -> int:
     with db:
         records = _add_all(db, items, args)
         info = db.info()
+    return _say_model(args, records, info)
+
+
+def _say_model(args, records, info) -> int:
     say(args, {"format": "crossview-add", "version": 1, "views": records, "model": info},
         f"{args.output}: {info['views']} views, {info['closed_planes']}/{info['planes']} planes closed, "
         f"completeness {100 * info['completeness']:.2f}%")
     return 0
+
+
+def _run_model_distributed(args, planes) -> int:
+    """The files read and extracted on Dask workers, the plane blocks fused there; this
+    process writes the database (each view as ``add`` writes it)."""
+    from ..database import ModelDatabase
+    from ..distributed.cluster import client_for
+    from ..distributed.fusion import fused_views
+    from ..errors import InputError
+
+    for path in args.inputs:
+        if not Path(path).is_file():
+            raise InputError(f"{path}: no such file")
+    records = []
+    with client_for(args.workers, args.scheduler) as client:
+        db = ModelDatabase.create(args.output, planes)
+        with db:
+            t = time.perf_counter()
+            for record, free_map, model in fused_views([str(Path(p).resolve()) for p in args.inputs], planes, client):
+                if not record["skipped"]:
+                    db.add_fused(record, free_map, model)
+                dt, t = time.perf_counter() - t, time.perf_counter()
+                records.append({"view": record["name"], "skipped": record["skipped"], "seconds": round(dt, 4),
+                                "completeness": model.completeness})
+                if not (args.quiet or args.json):
+                    print(f"{record['name']}: " + ("skipped (already in the model)" if record["skipped"] else
+                          f"{dt * 1e3:.0f} ms, completeness {100 * model.completeness:.1f}%"), file=sys.stderr)
+            info = db.info()
+    return _say_model(args, records, info)

@@ -371,8 +371,6 @@ class ModelDatabase:
             maps_before = len(model.free_space)
             summary = model.update(view, sections)
             new_maps = list(model.free_space[maps_before:])
-            blob = _view_bytes(view) if store else None
-            src_hash = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source is not None else None
             sec_blob = _npz(_sections_arrays(sections))
             state = model.state()
             for key_ in ("free_meta", "free_shape", "free_q"):
@@ -380,20 +378,7 @@ class ModelDatabase:
             state_blob = _npz(state)
             free_blob = _npz(maps_state(new_maps)) if new_maps else None
             seq = last + 1
-            conn.execute(
-                "INSERT INTO views (seq, name, hash, units, device, pose, noise, max_range, ranges, source_path, "
-                "source_hash, added_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (seq, view.name, key, view.units, json.dumps(view.device.to_dict()), json.dumps(view.pose.to_dict()),
-                 None if view.noise is None else json.dumps(view.noise.to_dict()),
-                 None if not np.isfinite(view.max_range) else view.max_range, blob,
-                 None if source is None else str(Path(source).resolve()), src_hash,
-                 time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
-            conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
-            if free_blob is not None:
-                conn.execute("INSERT INTO freespace VALUES (?, ?)", (seq, free_blob))
-            conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
-                         (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
-                          model.volume))
+            _insert_view(conn, seq, view_record(view, key, None, source, store), sec_blob, free_blob, state_blob, model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
             conn.execute("COMMIT")
@@ -408,6 +393,37 @@ class ModelDatabase:
             self.units = view.units
             self.meta["units"] = view.units
         return summary
+
+    def add_fused(self, record: dict, free_map, model) -> None:
+        """Record a view fused elsewhere (crossview.distributed): its ``record`` (from
+        :func:`view_record`, made where the view was read), its free-space map and the model
+        after it, in one transaction. The model must be this file's latest plus that view."""
+        conn = self._conn
+        self._fused = None
+        try:
+            conn.execute("BEGIN IMMEDIATE")
+            last = int(conn.execute("SELECT COALESCE(MAX(seq), 0) FROM views").fetchone()[0])
+            if len(model.views) != last + 1:
+                raise InputError(f"{self.path}: the fused model holds {len(model.views)} views, the file {last}: "
+                                 f"it is not this file's model plus one view")
+            state = model.state()
+            for key_ in ("free_meta", "free_shape", "free_q"):
+                state.pop(key_)
+            _insert_view(conn, last + 1, record, _npz(record["sections"]),
+                         _npz(maps_state([free_map])) if free_map is not None else None, _npz(state), model)
+            if not self.units:
+                conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (record["units"],))
+            conn.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            _rollback(conn)
+            raise FileFormatError(f"{self.path}: cannot add view {record['name']!r} ({exc}); the file is unchanged") from None
+        except BaseException:
+            _rollback(conn)
+            raise
+        self._fused = (last + 1, model)
+        if not self.units:
+            self.units = record["units"]
+            self.meta["units"] = record["units"]
 
     def truncated_copy(self, seq: int, path) -> "ModelDatabase":
         """A new file holding views 1..seq and the model after them (history restore)."""
@@ -452,3 +468,33 @@ def _sections_arrays(sections) -> dict:
     t = sections.table
     return {"offsets": t.offsets.astype(np.int64), "plane": t.plane.astype(np.int32), "closed": t.closed,
             "ends": t.ends.astype(np.int8), "points2d": np.asarray(t.points2d, np.float32)}
+
+
+def view_record(view: RangeImage, key: str, sections, source: Path | None = None, store: bool | None = None) -> dict:
+    """What the views table keeps of a view: its name, hash, units, device, pose, noise and
+    range limit, and its ranges (``store``; default: when no ``source`` file keeps them) or
+    the source file's path and hash; with ``sections``, their stored arrays too."""
+    store = source is None if store is None else store
+    rec = {"name": view.name, "hash": key, "units": view.units, "device": json.dumps(view.device.to_dict()),
+           "pose": json.dumps(view.pose.to_dict()),
+           "noise": None if view.noise is None else json.dumps(view.noise.to_dict()),
+           "max_range": None if not np.isfinite(view.max_range) else view.max_range,
+           "ranges": _view_bytes(view) if store else None,
+           "source_path": None if source is None else str(Path(source).resolve()),
+           "source_hash": None if source is None else hashlib.sha256(Path(source).read_bytes()).hexdigest()}
+    if sections is not None:
+        rec["sections"] = _sections_arrays(sections)
+    return rec
+
+
+def _insert_view(conn, seq: int, rec: dict, sec_blob: bytes, free_blob, state_blob: bytes, model) -> None:
+    conn.execute(
+        "INSERT INTO views (seq, name, hash, units, device, pose, noise, max_range, ranges, source_path, "
+        "source_hash, added_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        (seq, rec["name"], rec["hash"], rec["units"], rec["device"], rec["pose"], rec["noise"], rec["max_range"],
+         rec["ranges"], rec["source_path"], rec["source_hash"], time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
+    conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
+    if free_blob is not None:
+        conn.execute("INSERT INTO freespace VALUES (?, ?)", (seq, free_blob))
+    conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
+                 (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()), model.volume))

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["fuse_distributed", "plane_blocks"]
+__all__ = ["fuse_distributed", "fused_views", "plane_blocks"]
 
 
 class _Prepared(NamedTuple):
@@ -28,6 +28,7 @@ class _Prepared(NamedTuple):
     quick: str
     observed: dict  # {plane: [Piece, ...]}
     free: object  # FreeSpaceMap or None
+    record: dict  # what the database keeps of the view (ModelDatabase.add_fused)
 
 
 def plane_blocks(n_planes: int, n_blocks: int) -> list:
@@ -42,7 +43,11 @@ def plane_blocks(n_planes: int, n_blocks: int) -> list:
 
 def _prepare(source, planes) -> list:
     """The views of one file (or one view object), each extracted and turned into
-    observations, with its free-space map and content hash (runs on a worker)."""
+    observations, with its free-space map, content hash and database record (runs on a
+    worker)."""
+    from pathlib import Path
+
+    from ..database.store import view_record
     from ..model import CrossSectionModel
     from ..model.carving import FreeSpaceMap
     from ..model.observe import observations, range_sigma
@@ -50,17 +55,19 @@ def _prepare(source, planes) -> list:
     from ..sections import extract_sections
 
     if isinstance(source, RangeImage):
-        views = [source]
+        views, path = [source], None
     else:
         from ..scene import load_views
 
         views, _ = load_views([source])
+        path = Path(source) if str(source).endswith(".npz") else None
     out = []
     for view in views:
         sections = extract_sections(view, planes)
         observed = observations(sections, planes, view, view.device.angular_step(), range_sigma(view))
-        out.append(_Prepared(view.name, view.units, CrossSectionModel.view_hash(view),
-                             CrossSectionModel.view_fingerprint(view), observed, FreeSpaceMap.from_view(view)))
+        key = CrossSectionModel.view_hash(view)
+        out.append(_Prepared(view.name, view.units, key, CrossSectionModel.view_fingerprint(view), observed,
+                             FreeSpaceMap.from_view(view), view_record(view, key, sections, path)))
     return out
 
 
@@ -81,11 +88,13 @@ def _new_model(planes):
     return CrossSectionModel(planes)
 
 
-def _fuse(model, part: _Prepared):
-    """One view into one block's model (in place: a rerun of this task, after a lost worker,
-    meets the view's hash in the model and changes nothing)."""
+def _fuse(fused, part: _Prepared, block):
+    """One view into one block's model, and that block's pieces after it (in place: a rerun
+    of this task, after a lost worker, meets the view's hash in the model and changes
+    nothing)."""
+    model = fused[0] if isinstance(fused, tuple) else fused
     model.fuse_observed(part.name, part.units, part.observed, part.free, part.key, part.quick)
-    return model
+    return model, _block_state(model, block)
 
 
 def _block_state(model, block) -> dict:
@@ -95,6 +104,67 @@ def _block_state(model, block) -> dict:
     t = t.take((t.plane >= a) & (t.plane < b))
     return {"offsets": t.offsets, "plane": t.plane, "closed": t.closed, "ends": t.ends, "pts": t.points2d,
             "w": t.columns["weight"], "fp": t.columns["footprint"], "sig": t.columns["sigma"]}
+
+
+def _merged(parts, free, seen, names, units) -> dict:
+    """The blocks' pieces (in plane order) and the views so far as one model state."""
+    from ..model.carving import maps_state
+
+    sizes = np.concatenate([np.diff(p["offsets"]) for p in parts])
+    return {"offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+            **{k: np.concatenate([p[k] for p in parts]) for k in ("plane", "closed", "ends", "pts", "w", "fp", "sig")},
+            "seen": np.array(seen, dtype=str), "names": np.array(names, dtype=str), "units": np.array(units or ""),
+            **maps_state(free)}
+
+
+def fused_views(sources, planes, client, blocks: int | None = None):
+    """Fuse range-image files (or views) on a Dask cluster, yielding after each view
+    ``(record, free-space map, model)``: the view's database record (as
+    ``ModelDatabase.add_fused`` takes it) and the model after it.
+
+    Parameters
+    ----------
+    sources : sequence of str, Path or RangeImage
+        Files as ``crossview model`` reads them (each read on a worker), in fusion order.
+    planes : PlaneFamily
+    client : distributed.Client
+    blocks : int, optional
+        Blocks of planes fused apart (default: twice the cluster's worker threads).
+
+    Notes
+    -----
+    A view already fused (the same content hash) is skipped, as ``update`` skips it: its
+    record comes with ``skipped`` true.
+    """
+    from ..model import CrossSectionModel
+    from ..sections.planes import as_family
+
+    planes = as_family(planes)
+    if blocks is None:
+        blocks = max(1, 2 * sum(client.nthreads().values()))
+    spans = plane_blocks(len(planes), blocks)
+    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
+    states = [client.submit(_new_model, planes, pure=False) for _ in spans]
+    free, seen, names, units = [], [], [], None
+    for f in files:
+        n = client.submit(_count, f, pure=False).result()
+        for i in range(n):
+            for b, span in enumerate(spans):
+                part = client.submit(_block_part, f, i, span, pure=False)
+                states[b] = client.submit(_fuse, states[b], part, span, pure=False)
+            head = client.submit(lambda prep, i=i: (prep[i].record, prep[i].free, prep[i].units), f,
+                                 pure=False).result()
+            record, fmap, units_i = head
+            skipped = record["hash"] in seen
+            if not skipped:
+                seen.append(record["hash"])
+                names.append(record["name"])
+                units = units or units_i
+                if fmap is not None:
+                    free.append(fmap)
+            parts = client.gather([client.submit(lambda fused: fused[1], s, pure=False) for s in states])
+            model = CrossSectionModel.from_state(planes, _merged(parts, free, seen, names, units))
+            yield {**record, "skipped": skipped}, (None if skipped else fmap), model
 
 
 def fuse_distributed(sources, planes, client, blocks: int | None = None):
@@ -114,34 +184,11 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     CrossSectionModel
         Equal to the model fused serially from the same views in the same order.
     """
-    from ..model import CrossSectionModel
-    from ..sections.planes import as_family
+    model = None
+    for _, _, model in fused_views(sources, planes, client, blocks):
+        pass
+    if model is None:
+        from ..model import CrossSectionModel
 
-    planes = as_family(planes)
-    if blocks is None:
-        blocks = max(1, 2 * sum(client.nthreads().values()))
-    spans = plane_blocks(len(planes), blocks)
-    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
-    counts = client.gather([client.submit(_count, f) for f in files])
-    states = [client.submit(_new_model, planes, pure=False) for _ in spans]
-    maps = []
-    for f, n in zip(files, counts):
-        for i in range(n):
-            for b, span in enumerate(spans):
-                part = client.submit(_block_part, f, i, span, pure=False)
-                states[b] = client.submit(_fuse, states[b], part, pure=False)
-            maps.append(client.submit(lambda prep, i=i: prep[i].free, f, pure=False))
-    head = client.submit(lambda m: (m.units, list(m._seen), list(m.views)), states[0], pure=False)
-    parts = client.gather([client.submit(_block_state, s, span, pure=False) for s, span in zip(states, spans)])
-    units, seen, names = head.result()
-    free = [m for m in client.gather(maps) if m is not None]
-    cat = (lambda key: np.concatenate([p[key] for p in parts]))
-    sizes = np.concatenate([np.diff(p["offsets"]) for p in parts])
-    from ..model.carving import maps_state
-
-    state = {"offsets": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
-             **{k: cat(k) for k in ("plane", "closed", "ends", "pts", "w", "fp", "sig")},
-             "seen": np.array(seen, dtype=str), "names": np.array(names, dtype=str), "units": np.array(units or ""),
-             **maps_state(free)}
-    return CrossSectionModel.from_state(planes, state)
-
+        return CrossSectionModel(planes)
+    return model
