@@ -6,11 +6,12 @@ import argparse
 import sys
 
 from ..errors import CrossviewError, ModelIncompleteError
-from . import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USER, db, fuse, importer, inspect, machine, plan, sections, simulate, view
+from . import (EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USER, campaign, db, fuse, importer, inspect, machine, plan,
+               sections, simulate, view)
 
 __all__ = ["main", "build_parser"]
 
-COMMANDS = (simulate, sections, fuse, db, importer, plan, inspect, machine, view)
+COMMANDS = (simulate, sections, fuse, db, importer, plan, inspect, machine, campaign, view)
 #: commands that run the numba kernels (compiled before they start on a first run: _warmup.py)
 _KERNEL_COMMANDS = {"simulate", "sections", "fuse", "add", "model", "import", "auto"}
 

@@ -25,7 +25,7 @@ from ..errors import FileFormatError, InputError
 from ..model import CrossSectionModel
 from ..model.carving import maps_from_state, maps_state
 from ..rangeimage import RangeImage
-from ..sections import extract_sections
+from ..sections import ParallelPlanes, extract_sections
 from ..sections.spec import family_from_dict
 
 __all__ = ["ModelDatabase", "SCHEMA_VERSION", "FORMAT"]
@@ -278,8 +278,6 @@ class ModelDatabase:
         """What ``crossview info --json`` prints (format "crossview-info", docs/database.md): views,
         planes, curves, gaps, completeness, volume and its bounds (null where unbounded: JSON has
         no infinity), surface area, units, bytes and points of the latest model."""
-        from ..sections import ParallelPlanes
-
         model = self.model()
         parallel = isinstance(self.planes, ParallelPlanes)
         curves = sum(len(model[k]) for k in range(len(model)))
@@ -291,7 +289,7 @@ class ModelDatabase:
         return {"format": "crossview-info", "version": INFO_VERSION, "model": str(self.path),
                 "views": self.view_count, "planes": len(model), "curves": curves, "closed_curves": closed,
                 "closed_planes": model.closed_planes, "gaps": len(model.gaps()), "completeness": model.completeness,
-                "complete": model.complete, "volume": model.volume, "volume_bounds": [lo, hi],
+                "complete": model.complete, "volume": model.volume if parallel else None, "volume_bounds": [lo, hi],
                 "surface_area": area, "units": model.units or self.units or "", "bytes": model.nbytes,
                 "points": model.num_points}
 
@@ -497,4 +495,5 @@ def _insert_view(conn, seq: int, rec: dict, sec_blob: bytes, free_blob, state_bl
     if free_blob is not None:
         conn.execute("INSERT INTO freespace VALUES (?, ?)", (seq, free_blob))
     conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
-                 (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()), model.volume))
+                 (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
+                  model.volume if isinstance(model.planes, ParallelPlanes) else None))  # (a volume needs parallel planes)

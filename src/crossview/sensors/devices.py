@@ -118,7 +118,9 @@ class SphericalDevice(DeviceModel):
         Vertical field [alpha_first, alpha_last] of the nodding mirror; row i
         samples ``alpha_first + (i + 0.5) * (alpha_last - alpha_first) / rows``.
     beta : (2,) float, degrees
-        Horizontal field of the polygon mirror; column j samples
+        Horizontal field of the polygon mirror, within [-180, 180] (a terrestrial scanner's
+        full turn: -180 to 180, its first and last columns then neighbours on the scene but
+        not in the image); column j samples
         ``beta_first + (j + 0.5) * (beta_last - beta_first) / cols``.
 
     Notes
@@ -154,8 +156,12 @@ class SphericalDevice(DeviceModel):
                 raise InputError(f"{key}: expected [first, last] in degrees, got {v!r}")
             if a[0] == a[1]:
                 raise InputError(f"{key}: first and last must differ, got {list(a)}")
-            if max(abs(a[0]), abs(a[1])) >= 90.0:
+            # (alpha at +-90 degrees is a pole, where a row's beams all meet; beta may go round a
+            # terrestrial scanner's full turn)
+            if key == "alpha" and max(abs(a[0]), abs(a[1])) >= 90.0:
                 raise InputError(f"{key}: angles must lie strictly between -90 and 90 degrees, got {list(a)}")
+            if key == "beta" and max(abs(a[0]), abs(a[1])) > 180.0:
+                raise InputError(f"{key}: angles must lie between -180 and 180 degrees, got {list(a)}")
             object.__setattr__(self, key, a)
 
     @cached_property
