@@ -45,8 +45,18 @@ def scans(tmp_path_factory):
     return paths
 
 
-def _serial(paths):
-    model = cv.CrossSectionModel(cv.parse_planes(PLANES))
+@pytest.fixture(scope="module")
+def tunnel(tmp_path_factory):
+    """A small campaign: 10 stations along 40 m of a curved tunnel, 128 x 512 scans."""
+    from crossview.campaign import TunnelDesign, write_tunnel_campaign
+
+    d = tmp_path_factory.mktemp("tunnel")
+    write_tunnel_campaign(d, TunnelDesign(length=40.0), stations=10, rows=128, cols=512, seed=3)
+    return sorted(d.glob("scan-*.npz")), d / "planes.toml"
+
+
+def _serial(paths, planes=PLANES):
+    model = cv.CrossSectionModel(cv.parse_planes(planes))
     for p in paths:
         for v in cv.scene.load_views([p])[0]:
             model.update(v)
@@ -68,12 +78,18 @@ def test_plane_blocks_cover_the_planes_once():
         plane_blocks(10, 0)
 
 
-def test_a_local_cluster_of_two_processes_gives_the_serial_model(scans):
+def test_a_local_cluster_of_two_processes_gives_the_serial_model(scans, tunnel):
+    """The seed (parallel planes, free-space carving) and the tunnel (guide planes, 360-degree
+    scans): bit for bit the serial model, whatever the plane blocks."""
     serial = _serial(scans)
+    tunnel_scans, tunnel_planes = tunnel
+    serial_tunnel = _serial(tunnel_scans, tunnel_planes)
+    assert serial_tunnel.closed_planes == len(serial_tunnel)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
             Client(lc) as client:
         for blocks in (1, 7):
             _same(serial, fuse_distributed(scans, cv.parse_planes(PLANES), client, blocks=blocks))
+        _same(serial_tunnel, fuse_distributed(tunnel_scans, cv.parse_planes(tunnel_planes), client))
         # a repeated scan is skipped, as update skips it
         again = list(fused_views(scans[:2] + scans[:1], cv.parse_planes(PLANES), client))
         assert [r["skipped"] for r, _, _ in again] == [False, False, True]
@@ -114,14 +130,15 @@ def scheduler_and_workers(tmp_path):
                 os.killpg(p.pid, signal.SIGKILL)
 
 
-def test_a_scheduler_and_two_worker_processes_survive_a_killed_worker(scans, scheduler_and_workers):
+def test_a_scheduler_and_two_worker_processes_survive_a_killed_worker(tunnel, scheduler_and_workers):
     address, workers = scheduler_and_workers
-    serial = _serial(scans)
+    scans, planes = tunnel
+    serial = _serial(scans, planes)
     with Client(address, timeout=60) as client:
-        _same(serial, fuse_distributed(scans, cv.parse_planes(PLANES), client))
+        _same(serial, fuse_distributed(scans, cv.parse_planes(planes), client))
         # one worker killed once the first view is fused: Dask reruns what it held on the other
         out = None
-        for n, (_, _, model) in enumerate(fused_views(scans, cv.parse_planes(PLANES), client)):
+        for n, (_, _, model) in enumerate(fused_views(scans, cv.parse_planes(planes), client)):
             if n == 0:
                 os.killpg(workers[0].pid, signal.SIGKILL)
             out = model

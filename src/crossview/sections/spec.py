@@ -25,6 +25,7 @@ See docs/sections.md.
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -43,8 +44,9 @@ _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _AXIS_SPEC = re.compile(rf"^([xyzXYZ]):({_NUMBER}):({_NUMBER}):({_NUMBER})$")
 
 
-def parse_planes(spec: str, max_planes: int | None = MAX_PLANES):
-    """A plane family from ``AXIS:START:STOP:STEP`` (AXIS one of x, y, z) or a TOML file path.
+def parse_planes(spec, max_planes: int | None = MAX_PLANES):
+    """A plane family from ``AXIS:START:STOP:STEP`` (AXIS one of x, y, z) or a TOML file path
+    (a str or a path object).
 
     STOP is included when it falls on the step (to 1e-9 of a step). A family of more than
     ``max_planes`` planes (default :data:`crossview.limits.MAX_PLANES`; None: any number) is
@@ -57,6 +59,8 @@ def parse_planes(spec: str, max_planes: int | None = MAX_PLANES):
     >>> len(planes), float(planes.heights[60])
     (120, 30.25)
     """
+    if isinstance(spec, os.PathLike):
+        spec = os.fspath(spec)
     if not isinstance(spec, str) or not spec:
         raise InputError(f"planes: expected AXIS:START:STOP:STEP or a TOML file, got {spec!r}")
     m = _AXIS_SPEC.match(spec.strip())
