@@ -15,7 +15,7 @@ RANK = {
     "scene": 4, "sections": 4,
     "model": 5,
     "database": 6, "display": 6, "export": 6, "planning": 6,
-    "viewer": 7, "inspection": 7, "machining": 7,
+    "viewer": 7, "inspection": 7, "machining": 7, "campaign": 7, "distributed": 7,
     "cli": 8,
     "__main__": 9, "": 9,  # the package's own __init__
 }

@@ -197,7 +197,9 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
     """
     from pathlib import Path
 
-    import crossview as cv
+    from ..geometry import Pose, look_at_rotation
+    from ..scene import Scene
+    from ..sensors import NoiseModel, Sensor, SphericalDevice
 
     if not (isinstance(stations, int) and stations >= 1):
         raise InputError(f"--stations: expected a positive number of scanner stations, got {stations!r}")
@@ -215,14 +217,14 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
     p, t, n = alignment(design, st)
     height = -design.invert + 1.5
     lateral = rng.uniform(-0.3, 0.3, stations)
-    dev = cv.SphericalDevice(rows, cols, (-85.0, 75.0), (-180.0, 180.0))
-    scene = cv.Scene([("tunnel", solid)], units="m")
+    dev = SphericalDevice(rows, cols, (-85.0, 75.0), (-180.0, 180.0))
+    scene = Scene([("tunnel", solid)], units="m")
     files = []
     for k in range(stations):
         pos = p[k] + lateral[k] * n[k] + [0.0, 0.0, height]
-        pose = cv.Pose(cv.look_at_rotation(pos, pos + t[k], [0, 0, 1]), pos)
-        noise = cv.NoiseModel(sigma=noise_sigma, seed=seed * 100003 + k) if noise_sigma > 0 else None
-        view = scene.scan_sensor(cv.Sensor(f"scan-{k:03d}", dev, pose, noise=noise))
+        pose = Pose(look_at_rotation(pos, pos + t[k], [0, 0, 1]), pos)
+        noise = NoiseModel(sigma=noise_sigma, seed=seed * 100003 + k) if noise_sigma > 0 else None
+        view = scene.scan_sensor(Sensor(f"scan-{k:03d}", dev, pose, noise=noise))
         path = out / f"scan-{k:03d}.npz"
         view.save(path)
         files.append(path.name)
