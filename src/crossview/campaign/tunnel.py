@@ -132,7 +132,7 @@ class _Lining:
                 - self.deformation_at(s, phi))
 
 
-def tunnel_solid(design: TunnelDesign, lining: "_Lining", ds: float = 0.1, n_phi: int = 360,
+def tunnel_solid(design: TunnelDesign, lining: "_Lining", ds: float = 0.25, n_phi: int = 360,
                  thickness: float = 0.5):
     """The lining as a closed solid: its inner surface (the built profile swept along the
     alignment every ``ds`` metres, ``n_phi`` points round), an outer surface ``thickness``

@@ -47,8 +47,8 @@ SIGNATURES = {
     'crossview.sections._pixels:band_field_uniform': [
         "(Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, float64, int64, float64, Array(bool, 2, 'C', False, aligned=True), int64, Array(int32, 2, 'C', False, aligned=True))",
     ],
-    'crossview.sections._pixels:candidate_cells': [
-        "(Array(int32, 2, 'C', False, aligned=True), Array(bool, 2, 'C', False, aligned=True), int64, Array(bool, 1, 'C', False, aligned=True))",
+    'crossview.sections._pixels:candidate_indices': [
+        "(Array(int32, 2, 'C', False, aligned=True), Array(bool, 2, 'C', False, aligned=True), int64, int64, int64)",
     ],
     'crossview.sections._pixels:find_active_cells': [
         "(Array(int32, 2, 'C', False, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True))",

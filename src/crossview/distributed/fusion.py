@@ -144,16 +144,21 @@ def fused_views(sources, planes, client, blocks: int | None = None):
         blocks = max(1, 2 * sum(client.nthreads().values()))
     spans = plane_blocks(len(planes), blocks)
     files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
-    states = [client.submit(_new_model, planes, pure=False) for _ in spans]
+    homes = _homes(client, len(spans))
+    pin = (lambda b: {"workers": [homes[b]], "allow_other_workers": True} if homes[b] else {})
+    states = [client.submit(_new_model, planes, pure=False, **pin(b)) for b in range(len(spans))]
     free, seen, names, units = [], [], [], None
-    for f in files:
-        n = client.submit(_count, f, pure=False).result()
+    for src, f in zip(sources, files):
+        n = _views_in(src)
+        if n is None:
+            n = client.submit(_count, f, pure=False, priority=10).result()
         for i in range(n):
             for b, span in enumerate(spans):
-                part = client.submit(_block_part, f, i, span, pure=False)
-                states[b] = client.submit(_fuse, states[b], part, span, pure=False)
+                # (ahead of the files still to read: each view's fusion as soon as it can run)
+                part = client.submit(_block_part, f, i, span, pure=False, priority=10)
+                states[b] = client.submit(_fuse, states[b], part, span, pure=False, priority=10, **pin(b))
             head = client.submit(lambda prep, i=i: (prep[i].record, prep[i].free, prep[i].units), f,
-                                 pure=False).result()
+                                 pure=False, priority=10).result()
             record, fmap, units_i = head
             skipped = record["hash"] in seen
             if not skipped:
@@ -162,9 +167,25 @@ def fused_views(sources, planes, client, blocks: int | None = None):
                 units = units or units_i
                 if fmap is not None:
                     free.append(fmap)
-            parts = client.gather([client.submit(lambda fused: fused[1], s, pure=False) for s in states])
+            parts = client.gather([client.submit(lambda fused: fused[1], s, pure=False, priority=10) for s in states])
             model = CrossSectionModel.from_state(planes, _merged(parts, free, seen, names, units))
             yield {**record, "skipped": skipped}, (None if skipped else fmap), model
+
+
+def _homes(client, n_blocks: int) -> list:
+    """A worker for each plane block, round the cluster: a block's model stays where its
+    fusion runs (moving it would copy its contours and every view's map at each view); the
+    scheduler may still move it when its worker is lost."""
+    workers = sorted(client.scheduler_info()["workers"])
+    return [workers[b % len(workers)] if workers else None for b in range(n_blocks)]
+
+
+def _views_in(source) -> int | None:
+    """How many views a source holds, when that is known without reading it (a range-image
+    file or a view: one)."""
+    from ..rangeimage import RangeImage
+
+    return 1 if isinstance(source, RangeImage) or str(source).endswith(".npz") else None
 
 
 def fuse_distributed(sources, planes, client, blocks: int | None = None):
@@ -183,12 +204,44 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     -------
     CrossSectionModel
         Equal to the model fused serially from the same views in the same order.
-    """
-    model = None
-    for _, _, model in fused_views(sources, planes, client, blocks):
-        pass
-    if model is None:
-        from ..model import CrossSectionModel
 
-        return CrossSectionModel(planes)
-    return model
+    Notes
+    -----
+    The whole graph is submitted at once (a file of several views, such as a .conf, is
+    waited for to count them): every block's fusion runs as soon as its next view is read,
+    and the client receives the blocks' contours once, at the end.
+    """
+    from ..model import CrossSectionModel
+    from ..sections.planes import as_family
+
+    planes = as_family(planes)
+    if blocks is None:
+        blocks = max(1, 2 * sum(client.nthreads().values()))
+    spans = plane_blocks(len(planes), blocks)
+    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
+    homes = _homes(client, len(spans))
+    pin = (lambda b: {"workers": [homes[b]], "allow_other_workers": True} if homes[b] else {})
+    states = [client.submit(_new_model, planes, pure=False, **pin(b)) for b in range(len(spans))]
+    heads = []
+    for src, f in zip(sources, files):
+        n = _views_in(src)
+        if n is None:
+            n = client.submit(_count, f, pure=False, priority=10).result()
+        for i in range(n):
+            for b, span in enumerate(spans):
+                part = client.submit(_block_part, f, i, span, pure=False, priority=10)
+                states[b] = client.submit(_fuse, states[b], part, span, pure=False, priority=10, **pin(b))
+            heads.append(client.submit(lambda prep, i=i: (prep[i].record["hash"], prep[i].name, prep[i].units,
+                                                          prep[i].free), f, pure=False))
+    parts = client.gather([client.submit(lambda fused: fused[1] if isinstance(fused, tuple) else
+                                         _block_state(fused, span), s, pure=False) for s, span in zip(states, spans)])
+    free, seen, names, units = [], [], [], None
+    for key, name, units_i, fmap in client.gather(heads):
+        if key in seen:
+            continue
+        seen.append(key)
+        names.append(name)
+        units = units or units_i
+        if fmap is not None:
+            free.append(fmap)
+    return CrossSectionModel.from_state(planes, _merged(parts, free, seen, names, units))

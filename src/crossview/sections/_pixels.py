@@ -82,16 +82,29 @@ def band_field_uniform(r, dx, dy, dz, n, c0, first, inv_step, count, eps_rel, ti
 
 
 @njit(cache=True, nogil=True)
-def candidate_cells(band, tile_mask, tile, out):
-    """out[cell] = 1 where at least three corners are valid and their bands differ (vectorisable)."""
+def candidate_indices(band, tile_mask, tile, r0, r1):
+    """The cells (flat index i * (W - 1) + j, ascending) of cell rows r0 <= i < r1 in the
+    tiles of ``tile_mask`` where at least three corners are valid and their bands differ. A
+    list, not a flag per cell of the image: a plane of a general family touches a few
+    tiles of a large image, and zeroing and scanning a whole image's flags per plane cost
+    more than tracing its curves."""
     H, W = band.shape
     TH, TW = tile_mask.shape
     big = np.int32(2 ** 30)
+    n = 0
     for ti in range(TH):
         for tj in range(TW):
-            if not tile_mask[ti, tj]:
-                continue
-            for i in range(ti * tile, min((ti + 1) * tile, H - 1)):
+            if tile_mask[ti, tj]:
+                n += tile * tile
+    out = np.empty(n, np.int64)
+    m = 0
+    for ti in range(TH):
+        i_lo = max(ti * tile, r0)
+        i_hi = min(min((ti + 1) * tile, H - 1), r1)
+        for i in range(i_lo, i_hi):
+            for tj in range(TW):
+                if not tile_mask[ti, tj]:
+                    continue
                 for j in range(tj * tile, min((tj + 1) * tile, W - 1)):
                     ba = band[i, j]
                     bb = band[i, j + 1]
@@ -101,7 +114,10 @@ def candidate_cells(band, tile_mask, tile, out):
                     lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big),
                              min(bc if bc >= 0 else big, bd if bd >= 0 else big))
                     n_bad = (ba < 0) + (bb < 0) + (bc < 0) + (bd < 0)
-                    out[i * (W - 1) + j] = (lo < hi) & (n_bad <= 1)
+                    if (lo < hi) and (n_bad <= 1):
+                        out[m] = i * (W - 1) + j
+                        m += 1
+    return out[:m]
 
 
 @njit(cache=True)

@@ -267,8 +267,6 @@ def _trace(ctx: _Context, n_dev, c0, levels, tile_mask, tile, band) -> _Traced:
     if step is None:
         lut, lut_lo, lut_w = _levels_lut(levels)
         levels_ext = np.append(levels, np.inf)
-    flags = np.zeros((H - 1) * (W - 1), np.bool_)
-
     def cells(mask, size, rows):
         """band on the tiles of ``mask``, then the active cells among cell rows ``rows``."""
         if step is not None:
@@ -276,10 +274,8 @@ def _trace(ctx: _Context, n_dev, c0, levels, tile_mask, tile, band) -> _Traced:
                                        mask, size, band)
         else:
             _pixels.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
-        _pixels.candidate_cells(band, mask, size, flags)
-        a, b = rows[0] * (W - 1), rows[1] * (W - 1)
         return _Active(*_pixels.find_active_cells(band, r, *soa, ang_h, ang_v, sec_max, slack, blocked,
-                                                  np.flatnonzero(flags[a:b]) + a))
+                                                  _pixels.candidate_indices(band, mask, size, rows[0], rows[1])))
 
     if tile_mask.size == 1 and H * W >= _HALVES_MIN and H >= 64:
         # A large image in one pass: its upper and lower halves on two threads (each writes its

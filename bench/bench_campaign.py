@@ -1,0 +1,141 @@
+"""Issue 18's figures: a tunnel campaign modeled serially and on Dask distributed.
+
+A campaign of 40 stations of 4 Mpx (1024 x 4096 scans, 40 m apart on a 1600 m tunnel: one
+every 40 m; profiles every metre) is written once (kept in --folder), then modeled
+serially (read and fuse, one process) and on a LocalCluster of 2 worker processes
+(crossview.distributed), each in a fresh child process; the models compared; wall times,
+the scaling efficiency (serial / (2 x distributed), target >= 0.8) and the peak resident
+memory of the client and of each worker.
+
+    python3 bench/bench_campaign.py [--stations 40] [--rows 1024] [--cols 4096] [--folder DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _peak_mb() -> float:
+    """This process's peak resident memory (VmHWM: since its exec, unlike ru_maxrss)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _warm():
+    """numba's cached kernels loaded and the fusion run once, on a scene of its own and on
+    guide planes as the campaign's (their extraction's kernels are the general family's)."""
+    import crossview as cv
+
+    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
+    for planes in (cv.parse_planes("z:5:55:10"), cv.GuidePlanes([[0, 0, 1], [0, 0, 59]], 10.0, 100.0)):
+        cv.CrossSectionModel(planes).update(scene.scan()[0])
+    return True
+
+
+def _serial(folder: str) -> dict:
+    import crossview as cv
+    from crossview.scene import load_views
+
+    _warm()
+
+    files = sorted(Path(folder).glob("scan-*.npz"))
+    planes = cv.parse_planes(Path(folder) / "planes.toml")
+    t = time.perf_counter()
+    model = cv.CrossSectionModel(planes)
+    per = []
+    for f in files:
+        t1 = time.perf_counter()
+        for v in load_views([f])[0]:
+            model.update(v)
+        per.append(time.perf_counter() - t1)
+    dt = time.perf_counter() - t
+    return {"seconds": dt, "per_scan": per, "rss_mb": _peak_mb(),
+            "closed": model.closed_planes, "planes": len(model), "points": model.num_points,
+            "digest": _digest(model)}
+
+
+def _distributed(folder: str, workers: int) -> dict:
+    from distributed import Client, LocalCluster
+
+    import crossview as cv
+    from crossview.distributed import fuse_distributed
+
+    files = [str(f) for f in sorted(Path(folder).glob("scan-*.npz"))]
+    planes = cv.parse_planes(Path(folder) / "planes.toml")
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
+            Client(lc) as client:
+        client.run(_warm)  # (the workers' imports and kernels, not the run's)
+        t = time.perf_counter()
+        model = fuse_distributed(files, planes, client)
+        dt = time.perf_counter() - t
+        rss = client.run(_peak_mb)
+    return {"seconds": dt, "rss_mb": _peak_mb(),
+            "worker_rss_mb": sorted(rss.values()), "closed": model.closed_planes, "planes": len(model),
+            "points": model.num_points, "digest": _digest(model)}
+
+
+def _digest(model) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for k, v in sorted(model.state().items()):
+        h.update(k.encode())
+        h.update(v.tobytes())
+    return h.hexdigest()
+
+
+def _child(kind: str, folder: str, workers: int) -> dict:
+    code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_campaign as b; "
+            f"print(json.dumps(b._{kind}({folder!r}" + (f", {workers}" if kind == "distributed" else "") + ")))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(r.stderr)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--stations", type=int, default=40)
+    ap.add_argument("--rows", type=int, default=1024)
+    ap.add_argument("--cols", type=int, default=4096)
+    ap.add_argument("--spacing", type=float, default=40.0, help="metres between scanners")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--folder", default=None, help="where the campaign is written (kept; reused when present)")
+    args = ap.parse_args()
+    folder = Path(args.folder or Path(tempfile.gettempdir()) / f"crossview-campaign-{args.stations}-{args.rows}x{args.cols}")
+    if not (folder / "campaign.json").is_file():
+        from crossview.campaign import TunnelDesign, write_tunnel_campaign
+
+        t = time.perf_counter()
+        write_tunnel_campaign(folder, TunnelDesign(length=args.stations * args.spacing), args.stations, args.rows,
+                              args.cols, seed=1)
+        print(f"campaign written in {time.perf_counter() - t:.1f} s: {folder}")
+    runs = {"serial": [], "distributed": []}
+    for r in range(args.rounds):
+        for kind in (("serial", "distributed") if r % 2 == 0 else ("distributed", "serial")):
+            runs[kind].append(_child(kind, str(folder), args.workers))
+    s = min(runs["serial"], key=lambda x: x["seconds"])
+    d = min(runs["distributed"], key=lambda x: x["seconds"])
+    same = s["digest"] == d["digest"]
+    print(f"{args.stations} scans of {args.rows} x {args.cols} ({args.rows * args.cols / 1e6:.1f} Mpx), "
+          f"{s['planes']} profile planes ({s['closed']} closed), best of {args.rounds} rounds:")
+    print(f"  serial            {s['seconds']:7.1f} s  ({1e3 * sum(s['per_scan']) / len(s['per_scan']):.0f} ms a scan), "
+          f"peak RSS {s['rss_mb']:.0f} MB")
+    print(f"  {args.workers} worker processes {d['seconds']:7.1f} s, client peak RSS {d['rss_mb']:.0f} MB, "
+          f"workers {', '.join(f'{m:.0f}' for m in d['worker_rss_mb'])} MB")
+    print(f"  scaling efficiency {s['seconds'] / (args.workers * d['seconds']):.2f} (target >= 0.8); "
+          f"models identical: {same}")
+
+
+if __name__ == "__main__":
+    main()
