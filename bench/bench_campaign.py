@@ -1,8 +1,9 @@
 """Issue 18's figures: a tunnel campaign modeled serially and on Dask distributed.
 
-A campaign of 40 stations of 4 Mpx (1024 x 4096 scans, 40 m apart on a 1600 m tunnel: one
-every 40 m; profiles every metre) is written once (kept in --folder), then modeled
-serially (read and fuse, one process) and on a LocalCluster of 2 worker processes
+A campaign of 40 stations of 4 Mpx (1024 x 4096 scans, 12.5 m apart on a 500 m tunnel;
+profiles every metre) is written once (kept in --folder), then modeled
+serially (read and fuse, one process; and the same pinned to one core, the textbook
+baseline) and on a LocalCluster of 2 worker processes
 (crossview.distributed), each in a fresh child process; the models compared; wall times,
 the scaling efficiency (serial / (2 x distributed), target >= 0.8) and the peak resident
 memory of the client and of each worker.
@@ -41,10 +42,14 @@ def _warm():
     return True
 
 
-def _serial(folder: str) -> dict:
+def _serial(folder: str, one_core: bool = False) -> dict:
+    import os
+
     import crossview as cv
     from crossview.scene import load_views
 
+    if one_core:  # (the textbook baseline: the same work on one processor)
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     _warm()
 
     files = sorted(Path(folder).glob("scan-*.npz"))
@@ -94,8 +99,10 @@ def _digest(model) -> str:
 
 
 def _child(kind: str, folder: str, workers: int) -> dict:
+    arg = {"distributed": f", {workers}", "serial1": ", True"}.get(kind, "")
+    fn = "serial" if kind == "serial1" else kind
     code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_campaign as b; "
-            f"print(json.dumps(b._{kind}({folder!r}" + (f", {workers}" if kind == "distributed" else "") + ")))")
+            f"print(json.dumps(b._{fn}({folder!r}{arg})))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(r.stderr)
@@ -107,7 +114,7 @@ def main():
     ap.add_argument("--stations", type=int, default=40)
     ap.add_argument("--rows", type=int, default=1024)
     ap.add_argument("--cols", type=int, default=4096)
-    ap.add_argument("--spacing", type=float, default=40.0, help="metres between scanners")
+    ap.add_argument("--spacing", type=float, default=12.5, help="metres between scanners")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--folder", default=None, help="where the campaign is written (kept; reused when present)")
@@ -120,20 +127,24 @@ def main():
         write_tunnel_campaign(folder, TunnelDesign(length=args.stations * args.spacing), args.stations, args.rows,
                               args.cols, seed=1)
         print(f"campaign written in {time.perf_counter() - t:.1f} s: {folder}")
-    runs = {"serial": [], "distributed": []}
+    runs = {"serial": [], "serial1": [], "distributed": []}
     for r in range(args.rounds):
-        for kind in (("serial", "distributed") if r % 2 == 0 else ("distributed", "serial")):
+        kinds = ["serial", "serial1", "distributed"]
+        for kind in (kinds if r % 2 == 0 else kinds[::-1]):
             runs[kind].append(_child(kind, str(folder), args.workers))
     s = min(runs["serial"], key=lambda x: x["seconds"])
+    s1 = min(runs["serial1"], key=lambda x: x["seconds"])
     d = min(runs["distributed"], key=lambda x: x["seconds"])
-    same = s["digest"] == d["digest"]
+    same = s["digest"] == d["digest"] == s1["digest"]
     print(f"{args.stations} scans of {args.rows} x {args.cols} ({args.rows * args.cols / 1e6:.1f} Mpx), "
           f"{s['planes']} profile planes ({s['closed']} closed), best of {args.rounds} rounds:")
     print(f"  serial            {s['seconds']:7.1f} s  ({1e3 * sum(s['per_scan']) / len(s['per_scan']):.0f} ms a scan), "
           f"peak RSS {s['rss_mb']:.0f} MB")
+    print(f"  serial, one core  {s1['seconds']:7.1f} s  ({1e3 * sum(s1['per_scan']) / len(s1['per_scan']):.0f} ms a scan)")
     print(f"  {args.workers} worker processes {d['seconds']:7.1f} s, client peak RSS {d['rss_mb']:.0f} MB, "
           f"workers {', '.join(f'{m:.0f}' for m in d['worker_rss_mb'])} MB")
-    print(f"  scaling efficiency {s['seconds'] / (args.workers * d['seconds']):.2f} (target >= 0.8); "
+    print(f"  scaling efficiency {s['seconds'] / (args.workers * d['seconds']):.2f} against the serial run, "
+          f"{s1['seconds'] / (args.workers * d['seconds']):.2f} against one core (target >= 0.8); "
           f"models identical: {same}")
 
 

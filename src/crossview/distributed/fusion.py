@@ -26,7 +26,10 @@ class _Prepared(NamedTuple):
     units: str
     key: str
     quick: str
-    observed: dict  # {plane: [Piece, ...]}
+    table: object  # its curves: a CurveTable of plane coordinates and ranges (no 3-D points)
+    sensor: object  # (3,) the sensor's position, model frame
+    step: float  # the device's angular step (radians)
+    sigma_r: float  # the range sigma (model units)
     free: object  # FreeSpaceMap or None
     record: dict  # what the database keeps of the view (ModelDatabase.add_fused)
 
@@ -50,9 +53,9 @@ def _prepare(source, planes) -> list:
     from ..database.store import view_record
     from ..model import CrossSectionModel
     from ..model.carving import FreeSpaceMap
-    from ..model.observe import observations, range_sigma
+    from ..model.observe import range_sigma
     from ..rangeimage import RangeImage
-    from ..sections import extract_sections
+    from ..sections import CurveTable, extract_sections
 
     if isinstance(source, RangeImage):
         views, path = [source], None
@@ -64,18 +67,23 @@ def _prepare(source, planes) -> list:
     out = []
     for view in views:
         sections = extract_sections(view, planes)
-        observed = observations(sections, planes, view, view.device.angular_step(), range_sigma(view))
+        t = sections.table
+        # (what the observations need, and no more: a block's share of it crosses the network)
+        slim = CurveTable(t.offsets, t.plane, t.closed, t.ends, t.points2d, None, {"ranges": t.columns["ranges"]})
         key = CrossSectionModel.view_hash(view)
-        out.append(_Prepared(view.name, view.units, key, CrossSectionModel.view_fingerprint(view), observed,
-                             FreeSpaceMap.from_view(view), view_record(view, key, sections, path)))
+        out.append(_Prepared(view.name, view.units, key, CrossSectionModel.view_fingerprint(view), slim,
+                             np.asarray(view.pose.translation, float), float(view.device.angular_step()),
+                             range_sigma(view), FreeSpaceMap.from_view(view), view_record(view, key, sections, path)))
     return out
 
 
 def _block_part(prepared: list, i: int, block) -> _Prepared:
-    """View ``i`` of a file, its observations cut to the planes of ``block``."""
+    """View ``i`` of a file, its curves cut to the planes of ``block`` (no record: the
+    client takes that)."""
     p = prepared[i]
     a, b = block
-    return p._replace(observed={k: v for k, v in p.observed.items() if a <= k < b})
+    t = p.table
+    return p._replace(table=t.take((t.plane >= a) & (t.plane < b)), record=None)
 
 
 def _count(prepared: list) -> int:
@@ -92,8 +100,11 @@ def _fuse(fused, part: _Prepared, block):
     """One view into one block's model, and that block's pieces after it (in place: a rerun
     of this task, after a lost worker, meets the view's hash in the model and changes
     nothing)."""
+    from ..model.observe import table_observations
+
     model = fused[0] if isinstance(fused, tuple) else fused
-    model.fuse_observed(part.name, part.units, part.observed, part.free, part.key, part.quick)
+    observed = table_observations(part.table, model.planes, part.sensor, part.step, part.sigma_r)
+    model.fuse_observed(part.name, part.units, observed, part.free, part.key, part.quick)
     return model, _block_state(model, block)
 
 

@@ -11,7 +11,7 @@ from ..sections import EndReason, Sections
 from ._kernels import observation_weights
 from .pieces import Piece
 
-__all__ = ["observations", "range_sigma"]
+__all__ = ["observations", "range_sigma", "table_observations"]
 
 
 def range_sigma(view: RangeImage) -> float:
@@ -29,7 +29,13 @@ def observations(sections: Sections, planes, view: RangeImage, step: float, sigm
     """Each plane's new curves (two points or more) as pieces with per-point footprint,
     position sigma and weight: {plane: [Piece, ...]}, all computed in one pass over the
     sections' curve table."""
-    table = sections.table
+    return table_observations(sections.table, planes, view.pose.translation, step, sigma_r)
+
+
+def table_observations(table, planes, sensor, step: float, sigma_r: float) -> dict:
+    """:func:`observations` from a curve table (plane coordinates and a ``ranges`` column)
+    and the sensor's position: each curve's observations depend on that curve alone, so any
+    subset of a view's curves gives those curves' pieces as the whole view does."""
     if len(table) and table.sizes.min() < 2:
         table = table.take(table.sizes >= 2)
     if not len(table):
@@ -37,7 +43,7 @@ def observations(sections: Sections, planes, view: RangeImage, step: float, sigm
     offsets, q = table.offsets, np.ascontiguousarray(table.points2d, np.float64)
     # a point's in-plane beam (from the sensor to it) is its plane coordinates minus the
     # sensor's on that plane
-    sensor2d = planes.to_2d_all(view.pose.translation)[table.plane.astype(np.int64)]
+    sensor2d = planes.to_2d_all(np.asarray(sensor, float))[table.plane.astype(np.int64)]
     fp, sig, w, leaps = observation_weights(q, sensor2d, np.ascontiguousarray(table.columns["ranges"], np.float64),
                                             offsets, ~table.closed, float(step), float(sigma_r), _LEAP)
     out: dict[int, list] = {}
