@@ -519,3 +519,18 @@ def test_a_forked_child_extracts_with_its_own_thread(seed_scene):
         child.kill()
         pytest.fail("the forked child hung waiting for the parent's tracing thread")
     assert child.exitcode == 0 and queue.get(timeout=5) == expected
+
+
+def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_answer():
+    """Above 2 Mpx the sign is read on every k-th row and column: the same answer as every
+    cell, for a grid laid out either way round."""
+    import numpy as np
+
+    from crossview.sections.extract import _HANDED_MAX, _handedness
+
+    for beta in ((-30.0, 30.0), (30.0, -30.0)):  # (columns towards +x, then mirrored)
+        dev = cv.SphericalDevice(1600, 1400, (-20.0, 20.0), beta)
+        d = dev.directions()
+        assert d.shape[0] * d.shape[1] > _HANDED_MAX
+        full = np.einsum("ijk,ijk->ij", np.cross(d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]), d[:-1, :-1])
+        assert _handedness(d) == (1 if np.median(full) > 0 else -1) == (1 if beta[0] < beta[1] else -1)

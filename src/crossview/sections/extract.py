@@ -222,6 +222,10 @@ def _robust_steps(ang: np.ndarray, axis: int) -> np.ndarray:
     return _pixels.median_along(a, _STEP_HALF, 1 - axis)
 
 
+#: Cells of a grid above which its handedness is read on a subsample of about this many.
+_HANDED_MAX = 1 << 21
+
+
 def _handedness(d: np.ndarray) -> int:
     """+1 when (d(beam)/d(col) x d(beam)/d(row)) . beam > 0 over the grid (x right, y down, z ahead), else -1.
 
@@ -231,9 +235,17 @@ def _handedness(d: np.ndarray) -> int:
     layout and the other way for a mirrored one (a reversed scan direction, a
     grid stored bottom row first), the same for every curve of the view.
     """
-    dc = d[:, 1:, :][:-1] - d[:, :-1, :][:-1]
-    dr = d[1:, :, :][:, :-1] - d[:-1, :, :][:, :-1]
-    s = np.einsum("ijk,ijk->ij", np.cross(dc, dr), d[:-1, :-1])
+    # (a large grid's sign read on every k-th row and column: the median of millions of cross
+    # products is theirs, at a twentieth of the time; a 4 Mpx scanner's first scan spent 0.9 s here)
+    k = max(1, int(math.ceil(math.sqrt(d.shape[0] * d.shape[1] / _HANDED_MAX)))) if d.size > 3 * _HANDED_MAX else 1
+    if k == 1:
+        d0, dc, dr = d[:-1, :-1], d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]
+    else:
+        rows, cols = np.arange(0, d.shape[0] - 1, k), np.arange(0, d.shape[1] - 1, k)
+        d0 = d[np.ix_(rows, cols)]
+        dc = d[np.ix_(rows, cols + 1)] - d0
+        dr = d[np.ix_(rows + 1, cols)] - d0
+    s = np.einsum("ijk,ijk->ij", np.cross(dc, dr), d0)
     s = s[np.isfinite(s)]
     if s.size == 0:
         return 1
