@@ -128,6 +128,49 @@ def _merged(parts, free, seen, names, units) -> dict:
             **maps_state(free)}
 
 
+class _Graph:
+    """The tasks of a distributed fusion: the files read on workers, a model per plane block
+    kept on its home worker, and each view fused into every block."""
+
+    def __init__(self, sources, planes, client, blocks):
+        from ..sections.planes import as_family
+
+        self.client = client
+        self.planes = as_family(planes)
+        if blocks is None:
+            blocks = max(1, 2 * sum(client.nthreads().values()))
+        self.spans = plane_blocks(len(self.planes), blocks)
+        self.sources = list(sources)
+        self.files = [client.submit(_prepare, s, self.planes, pure=False) for s in self.sources]
+        homes = _homes(client, len(self.spans))
+        self._pin = [{"workers": [h], "allow_other_workers": True} if h else {} for h in homes]
+        self.states = [client.submit(_new_model, self.planes, pure=False, **self._pin[b])
+                       for b in range(len(self.spans))]
+
+    def views(self):
+        """(file future, view index) of every view, in order (a file of several views, such as
+        a .conf, waited for to count them)."""
+        for src, f in zip(self.sources, self.files):
+            n = _views_in(src)
+            if n is None:
+                n = self.client.submit(_count, f, pure=False, priority=10).result()
+            for i in range(n):
+                yield f, i
+
+    def fuse(self, f, i) -> None:
+        """View i of file f into every block (ahead of the files still to read: each view's
+        fusion runs as soon as it can)."""
+        for b, span in enumerate(self.spans):
+            part = self.client.submit(_block_part, f, i, span, pure=False, priority=10)
+            self.states[b] = self.client.submit(_fuse, self.states[b], part, span, pure=False, priority=10,
+                                                **self._pin[b])
+
+    def block_states(self) -> list:
+        """Each block's pieces as the last fusion left them."""
+        return self.client.gather([self.client.submit(lambda fused: fused[1], s, pure=False, priority=10)
+                                   for s in self.states])
+
+
 def fused_views(sources, planes, client, blocks: int | None = None):
     """Fuse range-image files (or views) on a Dask cluster, yielding after each view
     ``(record, free-space map, model)``: the view's database record (as
@@ -148,39 +191,22 @@ def fused_views(sources, planes, client, blocks: int | None = None):
     record comes with ``skipped`` true.
     """
     from ..model import CrossSectionModel
-    from ..sections.planes import as_family
 
-    planes = as_family(planes)
-    if blocks is None:
-        blocks = max(1, 2 * sum(client.nthreads().values()))
-    spans = plane_blocks(len(planes), blocks)
-    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
-    homes = _homes(client, len(spans))
-    pin = (lambda b: {"workers": [homes[b]], "allow_other_workers": True} if homes[b] else {})
-    states = [client.submit(_new_model, planes, pure=False, **pin(b)) for b in range(len(spans))]
+    g = _Graph(sources, planes, client, blocks)
     free, seen, names, units = [], [], [], None
-    for src, f in zip(sources, files):
-        n = _views_in(src)
-        if n is None:
-            n = client.submit(_count, f, pure=False, priority=10).result()
-        for i in range(n):
-            for b, span in enumerate(spans):
-                # (ahead of the files still to read: each view's fusion as soon as it can run)
-                part = client.submit(_block_part, f, i, span, pure=False, priority=10)
-                states[b] = client.submit(_fuse, states[b], part, span, pure=False, priority=10, **pin(b))
-            head = client.submit(lambda prep, i=i: (prep[i].record, prep[i].free, prep[i].units), f,
-                                 pure=False, priority=10).result()
-            record, fmap, units_i = head
-            skipped = record["hash"] in seen
-            if not skipped:
-                seen.append(record["hash"])
-                names.append(record["name"])
-                units = units or units_i
-                if fmap is not None:
-                    free.append(fmap)
-            parts = client.gather([client.submit(lambda fused: fused[1], s, pure=False, priority=10) for s in states])
-            model = CrossSectionModel.from_state(planes, _merged(parts, free, seen, names, units))
-            yield {**record, "skipped": skipped}, (None if skipped else fmap), model
+    for f, i in g.views():
+        g.fuse(f, i)
+        record, fmap, units_i = client.submit(lambda prep, i=i: (prep[i].record, prep[i].free, prep[i].units), f,
+                                              pure=False, priority=10).result()
+        skipped = record["hash"] in seen
+        if not skipped:
+            seen.append(record["hash"])
+            names.append(record["name"])
+            units = units or units_i
+            if fmap is not None:
+                free.append(fmap)
+        model = CrossSectionModel.from_state(g.planes, _merged(g.block_states(), free, seen, names, units))
+        yield {**record, "skipped": skipped}, (None if skipped else fmap), model
 
 
 def _homes(client, n_blocks: int) -> list:
@@ -223,29 +249,16 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     and the client receives the blocks' contours once, at the end.
     """
     from ..model import CrossSectionModel
-    from ..sections.planes import as_family
 
-    planes = as_family(planes)
-    if blocks is None:
-        blocks = max(1, 2 * sum(client.nthreads().values()))
-    spans = plane_blocks(len(planes), blocks)
-    files = [client.submit(_prepare, s, planes, pure=False) for s in sources]
-    homes = _homes(client, len(spans))
-    pin = (lambda b: {"workers": [homes[b]], "allow_other_workers": True} if homes[b] else {})
-    states = [client.submit(_new_model, planes, pure=False, **pin(b)) for b in range(len(spans))]
+    g = _Graph(sources, planes, client, blocks)
     heads = []
-    for src, f in zip(sources, files):
-        n = _views_in(src)
-        if n is None:
-            n = client.submit(_count, f, pure=False, priority=10).result()
-        for i in range(n):
-            for b, span in enumerate(spans):
-                part = client.submit(_block_part, f, i, span, pure=False, priority=10)
-                states[b] = client.submit(_fuse, states[b], part, span, pure=False, priority=10, **pin(b))
-            heads.append(client.submit(lambda prep, i=i: (prep[i].record["hash"], prep[i].name, prep[i].units,
-                                                          prep[i].free), f, pure=False))
-    parts = client.gather([client.submit(lambda fused: fused[1] if isinstance(fused, tuple) else
-                                         _block_state(fused, span), s, pure=False) for s, span in zip(states, spans)])
+    for f, i in g.views():
+        g.fuse(f, i)
+        heads.append(client.submit(lambda prep, i=i: (prep[i].record["hash"], prep[i].name, prep[i].units,
+                                                      prep[i].free), f, pure=False))
+    if not heads:
+        return CrossSectionModel(g.planes)
+    parts = g.block_states()
     free, seen, names, units = [], [], [], None
     for key, name, units_i, fmap in client.gather(heads):
         if key in seen:
@@ -255,4 +268,4 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
         units = units or units_i
         if fmap is not None:
             free.append(fmap)
-    return CrossSectionModel.from_state(planes, _merged(parts, free, seen, names, units))
+    return CrossSectionModel.from_state(g.planes, _merged(parts, free, seen, names, units))
