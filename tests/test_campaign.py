@@ -93,3 +93,30 @@ def test_cli_campaign_and_profiles_refuse_bad_input(tmp_path):
     rep = json.loads(r.stdout)
     assert rep["format"] == "crossview-profiles" and len(rep["stations"]) == 11
     assert (tmp_path / "p.png").is_file()
+    # a model on other planes (horizontal ones) is refused, and nothing is written
+    flat = tmp_path / "flat.db"
+    r = run("model", str(sorted((tmp_path / "c").glob("scan-*.npz"))[0]), "--planes", "z:-2:2:1", "-o", str(flat),
+            "--quiet")
+    assert r.returncode == 0, r.stderr
+    r = run("profiles", str(flat), "--campaign", str(tmp_path / "c"), "-o", str(tmp_path / "q.json"))
+    assert r.returncode == 2 and "not profile planes" in r.stderr and not (tmp_path / "q.json").exists()
+
+
+def test_a_campaign_that_fails_half_way_leaves_no_files(tmp_path, monkeypatch):
+    """A scan failing at the second station (a full disk, say): the first scan's file and the
+    folder made for the campaign are removed again."""
+    from crossview.scene import Scene
+
+    real = Scene.scan_sensor
+    calls = []
+
+    def failing(self, sensor):
+        calls.append(sensor.name)
+        if len(calls) == 2:
+            raise OSError("No space left on device")
+        return real(self, sensor)
+
+    monkeypatch.setattr(Scene, "scan_sensor", failing)
+    with pytest.raises(OSError):
+        write_tunnel_campaign(tmp_path / "new" / "c", TunnelDesign(length=12.0), stations=2, rows=32, cols=128)
+    assert calls == ["scan-000", "scan-001"] and not (tmp_path / "new").exists()

@@ -55,6 +55,9 @@ def tunnel_profiles(model, design_profile, stations=None) -> dict:
     The measured profile is the largest closed loop of the plane (the lining's inner
     surface); open pieces are left out, and the record says ``closed`` false.
     """
+    if len(model) and all(abs(model.planes[k].normal[2]) > 1e-6 for k in range(len(model))):
+        raise InputError("model: its planes are not profile planes (a tunnel's profiles have horizontal normals: "
+                         "guide planes on the alignment, such as a campaign's planes.toml)")
     design = shapely.Polygon(np.asarray(design_profile, float))
     if not design.is_valid or design.area <= 0:
         raise InputError("design profile: not a simple closed polygon of positive area")

@@ -197,9 +197,7 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
     """
     from pathlib import Path
 
-    from ..geometry import Pose, look_at_rotation
-    from ..scene import Scene
-    from ..sensors import NoiseModel, Sensor, SphericalDevice
+    from .._files import Outputs
 
     if not (isinstance(stations, int) and stations >= 1):
         raise InputError(f"--stations: expected a positive number of scanner stations, got {stations!r}")
@@ -210,8 +208,17 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
     rings = _rings(design, deformed, rng)
     lining = _Lining(design, rings, seed, overbreak)
     solid = tunnel_solid(design, lining)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    with Outputs() as written:  # (a campaign whole, or none of its files: a full disk half way)
+        return _write(written, Path(out), design, solid, rings, stations, rows, cols, seed, overbreak, noise_sigma,
+                      rng)
+
+
+def _write(written, out, design, solid, rings, stations, rows, cols, seed, overbreak, noise_sigma, rng) -> dict:
+    from ..geometry import Pose, look_at_rotation
+    from ..scene import Scene
+    from ..sensors import NoiseModel, Sensor, SphericalDevice
+
+    out = written.folder(out)
     spacing = design.length / stations
     st = (np.arange(stations) + 0.5) * spacing
     p, t, n = alignment(design, st)
@@ -226,7 +233,7 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
         noise = NoiseModel(sigma=noise_sigma, seed=seed * 100003 + k) if noise_sigma > 0 else None
         view = scene.scan_sensor(Sensor(f"scan-{k:03d}", dev, pose, noise=noise))
         path = out / f"scan-{k:03d}.npz"
-        view.save(path)
+        written.write(path, view.save)
         files.append(path.name)
     s_al = np.arange(0.0, design.length + 1e-9, 1.0)
     pa, _, _ = alignment(design, s_al)
@@ -234,21 +241,31 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
     # every whole metre from 1 m, none at the ends' caps
     s_guide = np.append(np.arange(0.0, design.length - 0.5, 1.0), design.length - 0.5)
     pg, _, _ = alignment(design, s_guide)
-    np.savetxt(out / "alignment.csv", np.column_stack([s_al, pa]), delimiter=",", header="station,x,y,z",
-               comments="", fmt="%.6f")
-    np.savetxt(out / "design-profile.csv", design_profile(design), delimiter=",", header="lateral,up", comments="",
-               fmt="%.6f")
+    _text(written, out / "alignment.csv", _csv(np.column_stack([s_al, pa]), "station,x,y,z"))
+    _text(written, out / "design-profile.csv", _csv(design_profile(design), "lateral,up"))
     reach = design.radius + overbreak + 1.0
-    (out / "planes.toml").write_text(
+    _text(written, out / "planes.toml",
         "# profile planes along the tunnel's alignment: one every metre, bounded to the tunnel\n"
         "family = \"guide\"\nfile = \"alignment-points.csv\"\nstep = 1.0\nstart = 1.0\n"
         f"radius = {reach:.3f}\n")
-    np.savetxt(out / "alignment-points.csv", pg, delimiter=",", fmt="%.6f")
+    _text(written, out / "alignment-points.csv", _csv(pg, None))
     info = {"format": "crossview-campaign", "version": 1, "kind": "tunnel", "units": "m",
             "design": asdict(design), "seed": seed, "overbreak": overbreak, "noise_sigma": noise_sigma,
             "deformed_rings": [{"station": s_, "depth": d_, "width": w_} for s_, d_, w_ in rings],
             "scanners": [{"file": f, "station": float(s_), "position": (p[k] + lateral[k] * n[k]
                           + [0.0, 0.0, height]).tolist()} for k, (f, s_) in enumerate(zip(files, st))],
             "rows": rows, "cols": cols, "profiles": {"start": 1.0, "step": 1.0, "planes": "planes.toml"}}
-    (out / "campaign.json").write_text(json.dumps(info, indent=2))
+    _text(written, out / "campaign.json", json.dumps(info, indent=2))
     return info
+
+
+def _csv(rows: np.ndarray, header: str | None) -> str:
+    lines = [] if header is None else [header]
+    lines += [",".join(f"{v:.6f}" for v in row) for row in np.asarray(rows, float)]
+    return "\n".join(lines) + "\n"
+
+
+def _text(written, path, text: str) -> None:
+    from .._files import atomic_write
+
+    written.write(path, lambda p: atomic_write(p, lambda fh: fh.write(text.encode())))

@@ -62,7 +62,7 @@ def run_profiles(args) -> int:
 
     import numpy as np
 
-    from .._files import atomic_write, check_output
+    from .._files import Outputs, atomic_write, check_output
     from ..campaign.profiles import campaign_design, tunnel_profiles
     from ..database import ModelDatabase
     from ..display import deviation_picture, save_png
@@ -78,14 +78,15 @@ def run_profiles(args) -> int:
     report = tunnel_profiles(model, design, stations)
     rows = report["stations"]
     text = json.dumps(report, indent=2)
-    atomic_write(out, lambda fh: fh.write(text.encode()))
     nan = float("nan")
-    save_png(deviation_picture([r["station"] for r in rows],
-                               [nan if r["max_overbreak"] is None else r["max_overbreak"] for r in rows],
-                               [nan if r["max_underbreak"] is None else r["max_underbreak"] for r in rows],
-                               title=f"{Path(args.model).name}: largest overbreak (up) and underbreak (down)",
-                               unit=model.units or "m"),
-             out.with_suffix(".png"))
+    picture = deviation_picture([r["station"] for r in rows],
+                                [nan if r["max_overbreak"] is None else r["max_overbreak"] for r in rows],
+                                [nan if r["max_underbreak"] is None else r["max_underbreak"] for r in rows],
+                                title=f"{Path(args.model).name}: largest overbreak (up) and underbreak (down)",
+                                unit=model.units or "m")
+    with Outputs() as written:  # (the report and its picture both, or neither)
+        written.write(out, lambda p: atomic_write(p, lambda fh: fh.write(text.encode())))
+        written.write(out.with_suffix(".png"), lambda p: save_png(picture, p))
     closed = [r for r in rows if r["closed"]]
     worst = max(closed, key=lambda r: r["max_underbreak"]) if closed else None
     say(args, report, f"{out}: {len(closed)}/{len(rows)} stations with a closed profile"
