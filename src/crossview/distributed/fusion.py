@@ -130,32 +130,56 @@ def _merged(parts, free, seen, names, units) -> dict:
 
 class _Graph:
     """The tasks of a distributed fusion: the files read on workers, a model per plane block
-    kept on its home worker, and each view fused into every block."""
+    kept on its home worker, and each view fused into every block.
 
-    def __init__(self, sources, planes, client, blocks):
+    At most ``ahead`` files are read beyond the last one fused (default: two per worker
+    thread), and a file's result is let go once its views are fused into every block: a
+    worker holds the scans it is reading and the curves of the few views in flight, however
+    long the campaign.
+    """
+
+    def __init__(self, sources, planes, client, blocks, ahead: int | None = None):
         from ..sections.planes import as_family
 
         self.client = client
         self.planes = as_family(planes)
+        threads = max(1, sum(client.nthreads().values()))
         if blocks is None:
-            blocks = max(1, 2 * sum(client.nthreads().values()))
+            blocks = 2 * threads
         self.spans = plane_blocks(len(self.planes), blocks)
         self.sources = list(sources)
-        self.files = [client.submit(_prepare, s, self.planes, pure=False) for s in self.sources]
+        self.ahead = 2 * threads if ahead is None else max(1, int(ahead))
         homes = _homes(client, len(self.spans))
         self._pin = [{"workers": [h], "allow_other_workers": True} if h else {} for h in homes]
         self.states = [client.submit(_new_model, self.planes, pure=False, **self._pin[b])
                        for b in range(len(self.spans))]
 
+    def _read(self, k: int):
+        return self.client.submit(_prepare, self.sources[k], self.planes, pure=False)
+
     def views(self):
         """(file future, view index) of every view, in order (a file of several views, such as
         a .conf, waited for to count them)."""
-        for src, f in zip(self.sources, self.files):
+        from distributed import wait
+
+        files = {k: self._read(k) for k in range(min(self.ahead, len(self.sources)))}
+        fused = []  # per file, the blocks' states once its views are in
+        for k, src in enumerate(self.sources):
+            f = files.pop(k)
             n = _views_in(src)
             if n is None:
                 n = self.client.submit(_count, f, pure=False, priority=10).result()
             for i in range(n):
                 yield f, i
+            fused.append(list(self.states))
+            del f  # (the file's result goes once its views' parts are made)
+            nxt = k + self.ahead
+            if nxt < len(self.sources):
+                if len(fused) > self.ahead:
+                    wait(fused[-1 - self.ahead])  # (no more than ``ahead`` files beyond the fusion)
+                files[nxt] = self._read(nxt)
+            if len(fused) > self.ahead + 1:
+                fused[-2 - self.ahead] = None
 
     def fuse(self, f, i) -> None:
         """View i of file f into every block (ahead of the files still to read: each view's
