@@ -45,9 +45,10 @@ def plane_blocks(n_planes: int, n_blocks: int) -> list:
 
 
 def _prepare(source, planes) -> list:
-    """The views of one file (or one view object), each extracted and turned into
-    observations, with its free-space map, content hash and database record (runs on a
-    worker)."""
+    """The views of one file (or one view object), each extracted, with what its
+    observations need, its free-space map, content hash and database record (runs on a
+    worker; the observations are made on the blocks' workers, from their share of the
+    curves)."""
     from pathlib import Path
 
     from ..database.store import view_record
