@@ -97,16 +97,16 @@ def _new_model(planes):
     return CrossSectionModel(planes)
 
 
-def _fuse(fused, part: _Prepared, block):
-    """One view into one block's model, and that block's pieces after it (in place: a rerun
-    of this task, after a lost worker, meets the view's hash in the model and changes
-    nothing)."""
+def _fuse(fused, part: _Prepared, block, snapshot: bool = True):
+    """One view into one block's model, and (``snapshot``) that block's pieces after it, else
+    None (in place: a rerun of this task, after a lost worker, meets the view's hash in the
+    model and changes nothing)."""
     from ..model.observe import table_observations
 
     model = fused[0] if isinstance(fused, tuple) else fused
     observed = table_observations(part.table, model.planes, part.sensor, part.step, part.sigma_r)
     model.fuse_observed(part.name, part.units, observed, part.free, part.key, part.quick)
-    return model, _block_state(model, block)
+    return model, (_block_state(model, block) if snapshot else None)
 
 
 def _block_state(model, block) -> dict:
@@ -139,7 +139,7 @@ class _Graph:
     long the campaign.
     """
 
-    def __init__(self, sources, planes, client, blocks, ahead: int | None = None):
+    def __init__(self, sources, planes, client, blocks, ahead: int | None = None, snapshots: bool = True):
         from ..sections.planes import as_family
 
         self.client = client
@@ -150,6 +150,7 @@ class _Graph:
         self.spans = plane_blocks(len(self.planes), blocks)
         self.sources = list(sources)
         self.ahead = 2 * threads if ahead is None else max(1, int(ahead))
+        self.snapshots = snapshots  # (each block's pieces after every view, or only when asked)
         homes = _homes(client, len(self.spans))
         self._pin = [{"workers": [h], "allow_other_workers": True} if h else {} for h in homes]
         self.states = [client.submit(_new_model, self.planes, pure=False, **self._pin[b])
@@ -187,13 +188,14 @@ class _Graph:
         fusion runs as soon as it can)."""
         for b, span in enumerate(self.spans):
             part = self.client.submit(_block_part, f, i, span, pure=False, priority=10)
-            self.states[b] = self.client.submit(_fuse, self.states[b], part, span, pure=False, priority=10,
-                                                **self._pin[b])
+            self.states[b] = self.client.submit(_fuse, self.states[b], part, span, self.snapshots, pure=False,
+                                                priority=10, **self._pin[b])
 
     def block_states(self) -> list:
         """Each block's pieces as the last fusion left them."""
-        return self.client.gather([self.client.submit(lambda fused: fused[1], s, pure=False, priority=10)
-                                   for s in self.states])
+        return self.client.gather([self.client.submit(lambda fused, span: fused[1] if fused[1] is not None
+                                                      else _block_state(fused[0], span), s, span, pure=False,
+                                                      priority=10) for s, span in zip(self.states, self.spans)])
 
 
 def fused_views(sources, planes, client, blocks: int | None = None):
@@ -275,7 +277,7 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     """
     from ..model import CrossSectionModel
 
-    g = _Graph(sources, planes, client, blocks)
+    g = _Graph(sources, planes, client, blocks, snapshots=False)  # (the blocks' pieces once, at the end)
     heads = []
     for f, i in g.views():
         g.fuse(f, i)
