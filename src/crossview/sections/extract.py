@@ -237,15 +237,9 @@ def _handedness(d: np.ndarray) -> int:
     """
     # (a large grid's sign read on every k-th row and column: the median of millions of cross
     # products is theirs, at a twentieth of the time; a 4 Mpx scanner's first scan spent 0.9 s here)
-    k = max(1, int(math.ceil(math.sqrt(d.shape[0] * d.shape[1] / _HANDED_MAX)))) if d.size > 3 * _HANDED_MAX else 1
-    if k == 1:
-        d0, dc, dr = d[:-1, :-1], d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]
-    else:
-        rows, cols = np.arange(0, d.shape[0] - 1, k), np.arange(0, d.shape[1] - 1, k)
-        d0 = d[np.ix_(rows, cols)]
-        dc = d[np.ix_(rows, cols + 1)] - d0
-        dr = d[np.ix_(rows + 1, cols)] - d0
-    s = np.einsum("ijk,ijk->ij", np.cross(dc, dr), d0)
+    k = max(1, int(math.ceil(math.sqrt(d.shape[0] * d.shape[1] / _HANDED_MAX))))
+    d0 = d[:-1:k, :-1:k]
+    s = np.einsum("ijk,ijk->ij", np.cross(d[:-1:k, 1::k] - d0, d[1::k, :-1:k] - d0), d0)
     s = s[np.isfinite(s)]
     if s.size == 0:
         return 1
