@@ -82,6 +82,13 @@ def design_profile(design: TunnelDesign, n: int = 720) -> np.ndarray:
     return np.stack([rho * np.cos(phi), rho * np.sin(phi)], axis=-1)
 
 
+def _along_ring(s, station: float, width: float):
+    """1 over a ring's width about its station, a cos^2 fall over a quarter metre either
+    side, 0 beyond."""
+    x = np.abs(s - station) - width / 2
+    return np.where(x <= 0, 1.0, np.where(x < 0.25, np.cos(np.pi / 2 * x / 0.25) ** 2, 0.0))
+
+
 class _Lining:
     """The built lining's radius rho(s, phi): design + overbreak - deformation (m)."""
 
@@ -112,9 +119,7 @@ class _Lining:
         d = np.zeros(s.shape)
         crown = np.clip(np.sin(phi), 0, 1) ** 2
         for st, depth, width in self.rings:
-            x = np.abs(s - st) - width / 2
-            along = np.where(x <= 0, 1.0, np.where(x < 0.25, np.cos(np.pi / 2 * x / 0.25) ** 2, 0.0))
-            d += depth * along * crown
+            d += depth * _along_ring(s, st, width) * crown
         return d
 
     def in_ring(self, s):
@@ -122,8 +127,7 @@ class _Lining:
         s = np.asarray(s, float)
         m = np.zeros(s.shape)
         for st, _, width in self.rings:
-            x = np.abs(s - st) - width / 2
-            m = np.maximum(m, np.where(x <= 0, 1.0, np.where(x < 0.25, np.cos(np.pi / 2 * x / 0.25) ** 2, 0.0)))
+            m = np.maximum(m, _along_ring(s, st, width))
         return m
 
     def rho(self, s, phi):
