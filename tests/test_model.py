@@ -78,7 +78,9 @@ def test_after_view_one_the_model_is_incomplete_and_lists_its_gaps(seed_scene, s
     summary = model.update(seed_views[0])
     assert not summary.skipped and summary.points_added > 10000
     assert not model.complete and model.volume is None
-    assert 0.3 < model.completeness < 0.9
+    footprint = 300 * seed_views[0].device.angular_step()
+    truth = np.mean([true_coverage(model, seed_scene.solid, k, footprint) for k in range(0, len(model), 4)])
+    assert 0.1 < model.completeness <= truth + 0.02  # a lower bound of what is covered (docs/model.md)
     gaps = model.gaps()
     assert len(gaps) >= len(PLANES)  # at least one gap on every plane the view crosses
     for g in gaps:
@@ -145,14 +147,18 @@ def test_completeness_is_honest(seed_scene, seed_views):
     footprint = 300 * seed_views[0].device.angular_step()
     model = cv.CrossSectionModel(PLANES)
     for n, view in enumerate(seed_views):
-        model.update(view)
+        summary = model.update(view)
         for k in range(0, len(model), 5):
             cov = true_coverage(model, seed_scene.solid, k, footprint)
             if model.plane_closed(k):
                 assert cov >= 0.995, (n, k, cov)
             else:
-                # every gap's estimate is the straight distance: never longer than the true missing contour
-                assert model.plane_completeness(k) >= cov - 0.01
+                # each gap is taken to hide what the unseen space beside it can hold: at least its
+                # chord, and the plane claims no more than it covers
+                chords = np.array([g.length for g in model.gaps(k)])
+                assert np.all(model.hidden_lengths(k) >= chords - 1e-9)
+                assert model.plane_completeness(k) <= cov + 0.02, (n, k, cov)
+        assert summary.completeness == model.completeness
     total = np.mean([true_coverage(model, seed_scene.solid, k, footprint) for k in range(len(model))])
     assert model.complete and abs(model.completeness - total) < 0.005
 

@@ -33,7 +33,8 @@ def register(sub) -> None:
     p.add_argument("model", metavar="MODEL")
     p.set_defaults(run=run_info)
 
-    p = _parser(sub, "gaps", "list a model's gaps", "List every gap: plane, end points, length, end reasons.",
+    p = _parser(sub, "gaps", "list a model's gaps", "List every gap: plane, end points, length (the chord), "
+                "end reasons, and the contour it may hide (what completeness counts).",
                 "crossview gaps seed.db --json")
     p.add_argument("model", metavar="MODEL")
     p.set_defaults(run=run_gaps)
@@ -157,14 +158,16 @@ def run_info(args) -> int:
 
 def run_gaps(args) -> int:
     with _open(args.model, readonly=True) as db:
-        gaps = db.model().gaps()
+        model = db.model()
+        gaps, hidden = model.gaps(), model.hidden_lengths()
         units = db.units or ""
     if args.json:
-        say(args, {"format": "crossview-gaps", "version": 1, "units": units, "gaps": [g.to_dict() for g in gaps]}, None)
+        say(args, {"format": "crossview-gaps", "version": 1, "units": units,
+                   "gaps": [{**g.to_dict(), "hidden": float(h)} for g, h in zip(gaps, hidden)]}, None)
     elif not args.quiet:
-        for g in gaps:
+        for g, h in zip(gaps, hidden):
             print(f"plane {g.plane}: {g.length:.3f} {units} from {g.start.round(3).tolist()} to "
-                  f"{g.end.round(3).tolist()} ({g.reasons[0]} .. {g.reasons[1]})")
+                  f"{g.end.round(3).tolist()} ({g.reasons[0]} .. {g.reasons[1]}), may hide {h:.3f} {units}")
         print(f"{len(gaps)} gaps")
     return 0
 

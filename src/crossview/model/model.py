@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -15,9 +15,11 @@ from ..geometry.polyline import signed_area
 from ..rangeimage import RangeImage
 from ..sections import Curve, CurveTable, EndReason, Sections, extract_sections
 from ..sections.planes import as_family
+from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
+from .hidden import hidden_lengths
 from .observe import observations, range_sigma
-from .pieces import Piece, merge_curve
+from .pieces import Piece, as_f64, merge_curve
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
@@ -70,9 +72,9 @@ class Gap:
     start, end : (3,) float64, model units
         The gap's end points (the measured tail it starts from, the head it runs to).
     length : float, model units
-        Estimated length of the unmeasured contour: the straight distance between
-        ``start`` and ``end`` (never shorter than it, by definition; the true
-        contour can only be longer).
+        The straight distance between ``start`` and ``end`` (the chord: the true contour
+        can only be longer). What the gap is taken to hide, for completeness, is
+        :meth:`CrossSectionModel.hidden_lengths` (docs/model.md).
     reasons : (str, str)
         Why the measured pieces end there (``jump``, ``missing``, ``border``, ``bound``).
 
@@ -100,7 +102,9 @@ class Gap:
 
 @dataclass(frozen=True)
 class UpdateSummary:
-    """What one ``update`` did."""
+    """What one ``update`` did; ``completeness`` is the model's just after it (worked out when
+    first read: it weighs each gap against the views' free space, which costs more than the
+    update itself on a model of many open planes)."""
 
     view: str
     skipped: bool
@@ -109,7 +113,15 @@ class UpdateSummary:
     points_added: int
     new_length: float
     gaps_closed: int
-    completeness: float
+    _completeness: object = field(repr=False)  # a float, or a callable giving it
+
+    @property
+    def completeness(self) -> float:
+        c = self._completeness
+        if callable(c):
+            c = float(c())
+            object.__setattr__(self, "_completeness", c)  # (once: the state it read is kept as it was)
+        return c
 
 
 class CrossSectionModel:
@@ -148,6 +160,7 @@ class CrossSectionModel:
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
+        self._hidden: dict[int, tuple] = {}  # plane -> (its pieces, maps counted, hidden lengths)
         self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
         # per plane, its pieces (and their points arrays) as the last update left them, tidied:
         # the next update tidies only what it changes (and what lies beside that)
@@ -189,7 +202,7 @@ class CrossSectionModel:
         if len(self._quick) != len(self._seen) or quick in self._quick or view.ranges.size < _ASIDE_MIN:
             key = self.view_hash(view)
             if key in self._seen:
-                return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+                return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, self._completeness_now())
         t0 = time.perf_counter()
         if sections is None:
             sections = extract_sections(view, self.planes)
@@ -235,7 +248,7 @@ class CrossSectionModel:
         elif units != self.units:
             raise InputError(f"view {name!r}: units {units!r} differ from the model's {self.units!r}")
         if isinstance(key, str) and key in self._seen:
-            return UpdateSummary(name, True, 0.0, 0.0, 0, 0.0, 0, self.completeness)
+            return UpdateSummary(name, True, 0.0, 0.0, 0, 0.0, 0, self._completeness_now())
         t1 = time.perf_counter()
         gaps_before = len(self.gaps())
         grew = set()  # planes whose pieces this view extended, joined or added to
@@ -279,8 +292,8 @@ class CrossSectionModel:
         self.views.append(name)
         self._mesh = None
         t2 = time.perf_counter()
-        closed = max(gaps_before - len(self.gaps()), 0)  # (also fills the gap cache for completeness)
-        return UpdateSummary(name, False, 0.0, t2 - t1, added, new_len, closed, self.completeness)
+        closed = max(gaps_before - len(self.gaps()), 0)
+        return UpdateSummary(name, False, 0.0, t2 - t1, added, new_len, closed, self._completeness_now())
 
     # -- state (for the database) ------------------------------------------------------
 
@@ -412,28 +425,9 @@ class CrossSectionModel:
         return [g for k in ks for g in self._gaps[k]]
 
     def _planes_gaps(self, ks) -> dict:
-        """{plane: its gaps} for planes ``ks``: each plane's tails matched to its heads (the
-        assignment of least total distance), all ends taken to 3-D in one call."""
-        pairs = []  # (plane, tail piece, head piece, gap length)
-        out = {}
-        for k in ks:
-            opened = [p for p in self._pieces[k] if not p.closed]
-            out[k] = []
-            if len(opened) == 1:
-                p = opened[0]
-                pairs.append((k, p, p, float(np.hypot(*(p.pts[-1].astype(float) - p.pts[0])))))
-            elif opened:
-                tails = np.array([p.pts[-1] for p in opened], float)
-                heads = np.array([p.pts[0] for p in opened], float)
-                cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
-                # a piece's tail may follow on to its own head only when the piece and that gap
-                # enclose a region (a fragment of a few points along a silhouette does not: its
-                # "gap" to itself would be its own length, and the contour past it unaccounted)
-                for i, p in enumerate(opened):
-                    if not _could_close(p, float(cost[i, i])):
-                        cost[i, i] = _NEVER
-                rows, cols = linear_sum_assignment(cost)
-                pairs.extend((k, opened[a], opened[b], float(cost[a, b])) for a, b in zip(rows, cols))
+        """{plane: its gaps} for planes ``ks``, all ends taken to 3-D in one call."""
+        pairs = [(k, t, h, length) for k in ks for t, h, length in _pairs(self._pieces[k])]
+        out = {k: [] for k in ks}
         if not pairs:
             return out
         plane_of = np.array([k for k, *_ in pairs] * 2)
@@ -444,12 +438,67 @@ class CrossSectionModel:
             out[k].append(Gap(k, xyz[i], xyz[n + i], length, (t.tail or "missing", h.head or "missing")))
         return out
 
-    def plane_completeness(self, k: int) -> float:
-        measured = sum(p.length for p in self._pieces[k])
+    def hidden_lengths(self, plane: int | None = None) -> np.ndarray:
+        """Length of contour each gap may hide, in the order of :meth:`gaps` (model units).
+
+        Each gap hides the longer of the half circle over its chord and the frontier of the
+        space no view saw empty, from its tail round to its head (crossview.model.hidden,
+        docs/model.md): at least the chord, more where an unseen concavity opens at the gap.
+        """
+        ks = range(len(self.planes)) if plane is None else [plane]
+        extent = self._extent(self._pieces)
+        parts = [self._plane_hidden(k, self._pieces[k], len(self._free), extent) for k in ks]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def _extent(self, pieces_by_plane) -> float:
+        """The largest side of the 3-D box of everything in ``pieces_by_plane`` (a list or dict
+        by plane): how far an unseen far side may run (crossview.model.hidden)."""
+        items = pieces_by_plane.items() if isinstance(pieces_by_plane, dict) else enumerate(pieces_by_plane)
+        ks, corners = [], []
+        for k, ps in items:
+            if ps:
+                q = np.vstack([p.pts for p in ps]).astype(float)
+                lo, hi = q.min(axis=0), q.max(axis=0)
+                corners.append([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+                ks.extend([k] * 4)
+        if not ks:
+            return 0.0
+        xyz = self.planes.to_3d(np.array(ks), np.concatenate(corners))
+        return float(np.max(np.ptp(xyz, axis=0)))
+
+    def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> np.ndarray:
+        """Plane k's hidden lengths for the pieces ``pieces``, the first ``maps`` free-space
+        maps and the model's ``extent`` (kept until any of them changes)."""
+        if all(p.closed for p in pieces):
+            return np.zeros(0)
+        key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
+        c = self._hidden.get(k)
+        if c is not None and len(c[0][0]) == len(key[0]) and all(a is b for a, b in zip(c[0][0], key[0])) \
+                and c[0][1:] == key[1:]:
+            return c[1]
+        out = hidden_lengths(self.planes[k], pieces, _pairs(pieces), self._free[:maps], extent)
+        self._hidden[k] = (key, out)
+        return out
+
+    def _completeness_of(self, pieces_by_plane: dict, maps: int) -> float:
+        """Measured over measured plus hidden for {plane: its pieces} and the first ``maps`` maps."""
+        measured = sum(p.length for ps in pieces_by_plane.values() for p in ps)
         if measured == 0:
             return 0.0
-        gap = sum(g.length for g in self.gaps(k))
-        return measured / (measured + gap)
+        extent = self._extent(self._pieces if len(pieces_by_plane) < len(self._pieces) else pieces_by_plane)
+        hidden = sum(float(self._plane_hidden(k, ps, maps, extent).sum()) for k, ps in pieces_by_plane.items())
+        return measured / (measured + hidden)
+
+    def _completeness_now(self):
+        """The completeness of the model as it is now, worked out when called (see UpdateSummary)."""
+        # (an update gives a piece new arrays and end reasons, never writes into its arrays)
+        snapshot = {k: [_Still(p.pts, p.closed) for p in ps] for k, ps in enumerate(self._pieces)}
+        maps = len(self._free)
+        return lambda: self._completeness_of(snapshot, maps)
+
+    def plane_completeness(self, k: int) -> float:
+        """Plane k's measured contour over measured plus hidden (:meth:`hidden_lengths`), 0..1."""
+        return self._completeness_of({k: self._pieces[k]}, len(self._free))
 
     def plane_closed(self, k: int) -> bool:
         ps = self._pieces[k]
@@ -461,12 +510,9 @@ class CrossSectionModel:
 
     @property
     def completeness(self) -> float:
-        """Measured contour length over measured plus gap length, all planes (0..1)."""
-        measured = sum(p.length for ps in self._pieces for p in ps)
-        if measured == 0:
-            return 0.0
-        gap = sum(g.length for g in self.gaps())
-        return measured / (measured + gap)
+        """Measured contour length over measured plus what the gaps may hide
+        (:meth:`hidden_lengths`), all planes (0..1); 1 only when the model is complete."""
+        return self._completeness_of(dict(enumerate(self._pieces)), len(self._free))
 
     @property
     def complete(self) -> bool:
@@ -558,6 +604,44 @@ class CrossSectionModel:
     def __repr__(self):
         return (f"<CrossSectionModel {len(self.planes)} planes, {len(self.views)} views, "
                 f"{self.closed_planes} closed, completeness {self.completeness:.3f}>")
+
+
+class _Still:
+    """A piece's geometry as it was when an update ended (what completeness reads)."""
+
+    __slots__ = ("pts", "closed")
+
+    def __init__(self, pts, closed):
+        self.pts, self.closed = pts, closed
+
+    def __len__(self):
+        return len(self.pts)
+
+    @property
+    def length(self) -> float:
+        return float(polyline_length(as_f64(self.pts), self.closed))
+
+
+def _pairs(pieces) -> list:
+    """A plane's gaps as (piece whose tail starts it, piece whose head ends it, chord): the
+    open pieces' tails matched to their heads (the assignment of least total distance)."""
+    opened = [p for p in pieces if not p.closed]
+    if len(opened) == 1:
+        p = opened[0]
+        return [(p, p, float(np.hypot(*(p.pts[-1].astype(float) - p.pts[0]))))]
+    if not opened:
+        return []
+    tails = np.array([p.pts[-1] for p in opened], float)
+    heads = np.array([p.pts[0] for p in opened], float)
+    cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
+    # a piece's tail may follow on to its own head only when the piece and that gap enclose a
+    # region (a fragment of a few points along a silhouette does not: its "gap" to itself
+    # would be its own length, and the contour past it unaccounted)
+    for i, p in enumerate(opened):
+        if not _could_close(p, float(cost[i, i])):
+            cost[i, i] = _NEVER
+    rows, cols = linear_sum_assignment(cost)
+    return [(opened[a], opened[b], float(cost[a, b])) for a, b in zip(rows, cols)]
 
 
 def _integrate(z, values):

@@ -1,0 +1,124 @@
+"""How much contour a gap can hide, bounded from what the views saw.
+
+A gap's chord (the straight distance from the tail it starts at to the head it runs to) is
+the least contour it can hide. An unseen concavity hides far more than the width of its
+mouth, and a part's unseen far side more than the width of its shadow. What bounds either
+is the space between the gap's ends that no view has seen empty: the missing contour runs
+somewhere in it. The bound taken here is that of a contour running straight out from the
+chord and back, as deep as that space goes (``chord + 2 depth``), measured along the
+chord's normal from its midpoint:
+
+- a *mouth*, a gap whose outer side some view saw empty, opens a concavity into the
+  material: the concavity can run in, through space no view saw, as far as the first
+  measured contour (its floor, or the part's far side);
+- a *far side*, a gap whose outer side no view saw empty: the part may go on outwards as
+  far as the first point some view saw empty, but no further than the largest side of
+  the box of everything measured (or the chord, if longer): the far side of a part seen
+  from one side only is bounded by nothing the views saw, and a part no deeper than it is
+  wide or tall is assumed (docs/model.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+__all__ = ["hidden_lengths"]
+
+#: Samples along a far side's outward normal (its depth is resolved to a 64th of its cap).
+SAMPLES = 64
+
+
+def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.ndarray:
+    """Length of contour each gap on one plane can hide: ``chord + 2 depth`` (model units).
+
+    Parameters
+    ----------
+    plane : Plane
+        The plane (``to_3d`` takes its plane coordinates to the modeling frame).
+    pieces : list of Piece
+        Everything the plane holds (open pieces and loops), plane coordinates.
+    pairs : list of (Piece, Piece, float)
+        The gaps: the piece whose tail starts the gap, the piece whose head ends it, the chord.
+    free_maps : sequence of FreeSpaceMap
+        The fused views' free-space evidence.
+    extent : float, model units
+        The largest side of the box of everything the model measured (all planes): how far
+        a far side may run out where no view saw empty space (at least the gap's chord).
+
+    Returns
+    -------
+    (len(pairs),) float64, model units
+
+    Notes
+    -----
+    Pieces keep the material on their left, so a gap, which continues the contour from a
+    tail to a head, has the material on the left of its chord and the outside on its right.
+    A gap is a mouth when at least half of eight probes over the half disc on its outer
+    side (at a quarter and at half the chord from its midpoint) lie where some view saw
+    empty space (a beam measured a surface more than a sixty-fourth of the chord beyond
+    them). A mouth's depth runs inward to the first measured contour (any piece of the
+    plane, loops included) or the edge of the pieces' box; a far side's runs outward to
+    the first sample some view saw empty or the first measured contour, at most
+    ``max(chord, extent)``.
+    The bound holds for concavities that run straight in and far sides that bulge out no
+    further than the unseen space; a concavity that turns corners behind its mouth may
+    hide more. A hole on a plane without gaps, that no view saw at all, is not counted.
+    """
+    chords = np.array([c for _, _, c in pairs], float)
+    if not pairs:
+        return chords
+    t = np.array([p.pts[-1] for p, _, _ in pairs], float)
+    h = np.array([q.pts[0] for _, q, _ in pairs], float)
+    d = h - t
+    r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
+    along = d / r[:, None]
+    outward = np.column_stack([along[:, 1], -along[:, 0]])  # the right of tail -> head: away from the material
+    mid = 0.5 * (t + h)
+    walls = shapely.MultiLineString([np.asarray(np.vstack([p.pts, p.pts[:1]]) if p.closed else p.pts, float)
+                                     for p in pieces if len(p) > 1])
+    allp = np.vstack([np.asarray(p.pts, float) for p in pieces])
+    box = shapely.box(*allp.min(axis=0), *allp.max(axis=0))
+    # which gaps open into a concavity: their outer half disc seen empty
+    angles = np.array([np.pi / 8, np.pi / 4, np.pi / 2, 3 * np.pi / 4, 7 * np.pi / 8])
+    radii = [0.25, 0.5]
+    dirs = np.cos(angles)[None, :, None] * along[:, None, :] + np.sin(angles)[None, :, None] * outward[:, None, :]
+    probes = np.concatenate([mid[:, None, :] + f * r[:, None, None] * dirs for f in radii], axis=1)
+    tol = r / SAMPLES
+    cap = np.maximum(r, float(extent))  # how far a far side may run out
+    seen = _seen(plane, probes, np.repeat(tol, probes.shape[1]), free_maps)
+    mouth = seen.reshape(len(pairs), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
+    depth = np.zeros(len(pairs))
+    # far sides: outward, to the first sample seen empty, at most one chord
+    far = np.flatnonzero(~mouth)
+    if len(far):
+        s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * cap[far, None, None]
+        ray = mid[far, None, :] + s * outward[far, None, :]
+        hit = _seen(plane, ray, np.repeat(tol[far], SAMPLES), free_maps).reshape(len(far), SAMPLES)
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
+        depth[far] = first / SAMPLES * cap[far]
+    for g in range(len(pairs)):
+        # (and either kind stops at a measured contour: the missing one cannot run through it)
+        sign = -1.0 if mouth[g] else 1.0
+        reach = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0)))) if mouth[g] else depth[g]
+        start = mid[g] + sign * 2 * tol[g] * outward[g]
+        if reach <= 2 * tol[g]:
+            continue
+        ray = shapely.LineString([start, mid[g] + sign * reach * outward[g]])
+        if mouth[g]:
+            ray = shapely.intersection(ray, box)
+            ends = shapely.get_coordinates(ray)
+            depth[g] = float(np.max(np.hypot(*(ends - mid[g]).T))) if len(ends) else 0.0
+        hits = shapely.get_coordinates(shapely.intersection(ray, walls))
+        if len(hits):
+            depth[g] = min(depth[g], float(np.min(np.hypot(*(hits - mid[g]).T))))
+    return chords + 2 * depth
+
+
+def _seen(plane, uv, tol, free_maps) -> np.ndarray:
+    """(N,) bool: which plane points (any shape (..., 2)) some view saw empty."""
+    xyz = plane.to_3d(uv.reshape(-1, 2))
+    out = np.zeros(len(xyz), bool)
+    for m in free_maps:
+        out |= m.seen_through(xyz, tol)
+    return out

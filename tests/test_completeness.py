@@ -1,0 +1,90 @@
+"""Completeness stays honest on concave parts: it never claims more than the model covers.
+
+Truth is the share of the exact slices' contours within 0.5 mm of the model's curves. The
+scenes are not the planning benchmark's: a step with a pocket in its riser, a block with
+two angled blind bores, a cylinder with a channel cut into its side.
+"""
+
+import numpy as np
+import pytest
+import shapely
+
+import crossview as cv
+
+DEVICE = cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0))
+TEMPLATE = cv.Sensor("t", DEVICE, cv.Pose.identity())
+
+
+def coverage(model, solid, footprint=0.5):
+    covered = total = 0.0
+    for k, plane in enumerate(model.planes):
+        exact = solid.section(plane).boundary
+        if exact.length == 0:
+            continue
+        samples = shapely.line_interpolate_point(exact, np.arange(0, exact.length, 0.25))
+        curves = [np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d for c in model[k]]
+        d = shapely.distance(samples, shapely.MultiLineString(curves)) if curves else np.full(len(samples), np.inf)
+        covered += float(np.sum(d <= footprint))
+        total += len(samples)
+    return covered / total
+
+
+SCENES = {
+    "stepped": lambda: cv.difference([cv.union([cv.box([0, 0, 10], [60, 60, 20]), cv.box([15, 0, 30], [30, 60, 20])]),
+                                      cv.box([0, 20, 15], [30, 22, 14])]),
+    "bored": lambda: cv.difference([cv.box([0, 0, 20], [60, 40, 40]),
+                                    cv.cylinder([31, 0, 20], [-1, 0, -0.2], 16, 5),
+                                    cv.cylinder([0, -21, 22], [0, 1, 0.3], 10, 7)]),
+    "channel": lambda: cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 40, 30),
+                                      cv.box([-22, 0, 20], [20, 12, 30])]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.parametrize("ring", [(4, 35.0), (5, 60.0)], ids=["4@35", "5@60"])
+def test_completeness_never_claims_more_than_is_covered(name, ring):
+    solid = SCENES[name]()
+    scene = cv.Scene([(name, solid)], [])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 1.5, 37.5, 3.0)
+    lo, hi = solid.bounds
+    centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
+    model = cv.CrossSectionModel(planes)
+    claims = []
+    for n, sensor in enumerate(cv.ring_candidates(centre, 300.0, ring[0], TEMPLATE, elevation=ring[1], phase=-90)):
+        model.update(scene.scan_sensor(sensor))
+        truth = coverage(model, solid)
+        assert model.completeness <= truth + 0.02, (n + 1, model.completeness, truth)
+        claims.append(model.completeness)
+    assert np.all(np.diff(claims) > -0.05)  # (more views: the bound does not collapse)
+    assert claims[-1] > 0.6
+
+
+def test_a_concavity_is_taken_to_run_as_deep_as_the_unseen_space_behind_its_mouth():
+    # a slot 12 mm wide and 20 mm deep in a box's -y side, looked into from 35 degrees either
+    # side of its axis (its walls half hidden behind its lips), the box's back seen too
+    solid = cv.difference([cv.box([0, 0, 10], [60, 40, 20]), cv.box([0, -10.5, 10], [12, 20, 30])])
+    scene = cv.Scene([("slotted", solid)], [])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0)
+    model = cv.CrossSectionModel(planes)
+    for az in (-55.0, -125.0, 35.0, 145.0):
+        sensor = cv.ring_candidates([0, 0, 10], 300.0, 1, TEMPLATE, elevation=20.0, phase=az)[0]
+        model.update(scene.scan_sensor(sensor))
+    (gap,) = model.gaps(0)
+    (hidden,) = model.hidden_lengths(0)
+    assert gap.reasons == ("jump", "jump") and gap.length == pytest.approx(12.0, abs=0.5)  # across the slot
+    missing = (1 - coverage(model, solid)) * solid.section(planes[0]).boundary.length
+    # more than the half circle over the chord, at least what is missing, no deeper than the box
+    assert hidden > 2 * gap.length and hidden >= missing - 0.5
+    assert hidden <= gap.length + 2 * 40.0 + 1.0
+
+
+def test_a_summary_keeps_the_completeness_of_its_own_view(seed_scene):
+    seed_views = seed_scene.scan()
+    planes = cv.parse_planes("z:5:55:5")
+    model = cv.CrossSectionModel(planes)
+    first = model.update(seed_views[0])  # (not read yet)
+    model.update(seed_views[1])
+    alone = cv.CrossSectionModel(planes)
+    alone.update(seed_views[0])
+    assert first.completeness == pytest.approx(alone.completeness, abs=1e-12)
+    assert first.completeness < model.completeness
