@@ -12,10 +12,14 @@ chord's normal from its midpoint:
   material: the concavity can run in, through space no view saw, as far as the first
   measured contour (its floor, or the part's far side);
 - a *far side*, a gap whose outer side no view saw empty: the part may go on outwards as
-  far as the first point some view saw empty, but no further than the largest side of
-  the box of everything measured (or the chord, if longer): the far side of a part seen
-  from one side only is bounded by nothing the views saw, and a part no deeper than it is
-  wide or tall is assumed (docs/model.md).
+  far as the first point some view saw empty, but no further than the largest section
+  the model holds is wide (or the chord, if longer): the far side of a part seen from one
+  side only is bounded by nothing the views saw, and a part no deeper than its sections
+  are wide is assumed (docs/model.md).
+
+Gaps that look into the same unseen space (their swept rectangles overlap: the pieces of a
+part seen from one side, paired across its front, all look at its one far side) count it
+once, the deepest of them.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.n
     free_maps : sequence of FreeSpaceMap
         The fused views' free-space evidence.
     extent : float, model units
-        The largest side of the box of everything the model measured (all planes): how far
+        The largest side of the box of any plane's pieces (in its own coordinates): how far
         a far side may run out where no view saw empty space (at least the gap's chord).
 
     Returns
@@ -112,7 +116,38 @@ def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.n
         hits = shapely.get_coordinates(shapely.intersection(ray, walls))
         if len(hits):
             depth[g] = min(depth[g], float(np.min(np.hypot(*(hits - mid[g]).T))))
-    return chords + 2 * depth
+    return chords + 2 * _once(t, h, np.where(mouth, -1.0, 1.0)[:, None] * outward, depth)
+
+
+def _once(t, h, normal, depth) -> np.ndarray:
+    """``depth`` with each stretch of unseen space counted once: gaps whose swept rectangles
+    (chord by depth, along ``normal``) overlap look into the same space (the tails and heads
+    of a part seen from one side are paired across its front, and each such pair looks at
+    the same far side); of each overlapping group only the deepest keeps its depth."""
+    out = depth.copy()
+    deep = np.flatnonzero(depth > 0)
+    if len(deep) < 2:
+        return out
+    rects = shapely.polygons(np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
+                                       t[deep] + depth[deep, None] * normal[deep]], axis=1))
+    a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
+    pairs = [(i, j) for i, j in zip(a, b) if i < j and shapely.intersection(rects[i], rects[j]).area > 0]
+    group = np.arange(len(deep))
+
+    def root(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, j in pairs:
+        group[root(i)] = root(j)
+    roots = np.array([root(i) for i in range(len(deep))])
+    for r in np.unique(roots):
+        members = deep[roots == r]
+        keep = members[np.argmax(depth[members])]
+        out[members[members != keep]] = 0.0
+    return out
 
 
 def _seen(plane, uv, tol, free_maps) -> np.ndarray:

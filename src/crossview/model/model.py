@@ -450,21 +450,13 @@ class CrossSectionModel:
         parts = [self._plane_hidden(k, self._pieces[k], len(self._free), extent) for k in ks]
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def _extent(self, pieces_by_plane) -> float:
-        """The largest side of the 3-D box of everything in ``pieces_by_plane`` (a list or dict
-        by plane): how far an unseen far side may run (crossview.model.hidden)."""
-        items = pieces_by_plane.items() if isinstance(pieces_by_plane, dict) else enumerate(pieces_by_plane)
-        ks, corners = [], []
-        for k, ps in items:
-            if ps:
-                q = np.vstack([p.pts for p in ps]).astype(float)
-                lo, hi = q.min(axis=0), q.max(axis=0)
-                corners.append([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
-                ks.extend([k] * 4)
-        if not ks:
-            return 0.0
-        xyz = self.planes.to_3d(np.array(ks), np.concatenate(corners))
-        return float(np.max(np.ptp(xyz, axis=0)))
+    @staticmethod
+    def _extent(pieces_by_plane) -> float:
+        """The largest side of any plane's box of pieces (its own coordinates), over a list or
+        dict by plane: how far an unseen far side may run (crossview.model.hidden)."""
+        planes = pieces_by_plane.values() if isinstance(pieces_by_plane, dict) else pieces_by_plane
+        sides = [np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max() for ps in planes if ps]
+        return float(max(sides)) if sides else 0.0
 
     def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> np.ndarray:
         """Plane k's hidden lengths for the pieces ``pieces``, the first ``maps`` free-space
