@@ -27,14 +27,21 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-__all__ = ["hidden_lengths"]
+__all__ = ["gap_depths", "hidden_lengths"]
 
 #: Samples along a far side's outward normal (its depth is resolved to a 64th of its cap).
 SAMPLES = 64
 
 
 def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.ndarray:
-    """Length of contour each gap on one plane can hide: ``chord + 2 depth`` (model units).
+    """Length of contour each gap on one plane can hide: ``chord + 2 depth`` (model units);
+    the arguments as :func:`gap_depths` takes them."""
+    _, depth = gap_depths(plane, pieces, pairs, free_maps, extent)
+    return np.array([c for _, _, c in pairs], float) + 2 * depth
+
+
+def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Which gaps on one plane open a concavity, and how deep the unseen space behind each goes.
 
     Parameters
     ----------
@@ -52,7 +59,11 @@ def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.n
 
     Returns
     -------
-    (len(pairs),) float64, model units
+    mouth : (len(pairs),) bool
+        The gaps whose outer side some view saw empty: their missing contour runs inward.
+    depth : (len(pairs),) float64, model units
+        How far the unseen space goes from the chord's midpoint, inward for a mouth, outward
+        otherwise (0 for a gap whose space another gap counts already).
 
     Notes
     -----
@@ -69,9 +80,8 @@ def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.n
     further than the unseen space; a concavity that turns corners behind its mouth may
     hide more. A hole on a plane without gaps, that no view saw at all, is not counted.
     """
-    chords = np.array([c for _, _, c in pairs], float)
     if not pairs:
-        return chords
+        return np.zeros(0, bool), np.zeros(0)
     t = np.array([p.pts[-1] for p, _, _ in pairs], float)
     h = np.array([q.pts[0] for _, q, _ in pairs], float)
     d = h - t
@@ -116,7 +126,7 @@ def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.n
         hits = shapely.get_coordinates(shapely.intersection(ray, walls))
         if len(hits):
             depth[g] = min(depth[g], float(np.min(np.hypot(*(hits - mid[g]).T))))
-    return chords + 2 * _once(t, h, np.where(mouth, -1.0, 1.0)[:, None] * outward, depth)
+    return mouth, _once(t, h, np.where(mouth, -1.0, 1.0)[:, None] * outward, depth)
 
 
 def _once(t, h, normal, depth) -> np.ndarray:

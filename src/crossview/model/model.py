@@ -17,7 +17,7 @@ from ..sections import Curve, CurveTable, EndReason, Sections, extract_sections
 from ..sections.planes import as_family
 from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
-from .hidden import hidden_lengths
+from .hidden import gap_depths
 from .observe import observations, range_sigma
 from .pieces import Piece, as_f64, merge_curve
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
@@ -441,14 +441,35 @@ class CrossSectionModel:
     def hidden_lengths(self, plane: int | None = None) -> np.ndarray:
         """Length of contour each gap may hide, in the order of :meth:`gaps` (model units).
 
-        Each gap hides the longer of the half circle over its chord and the frontier of the
-        space no view saw empty, from its tail round to its head (crossview.model.hidden,
-        docs/model.md): at least the chord, more where an unseen concavity opens at the gap.
+        ``chord + 2 depth``: a contour running straight out from the chord and back, as deep
+        as the space no view saw empty goes (:meth:`gap_depths`; docs/model.md). At least
+        the chord; far more where an unseen concavity opens at the gap.
         """
+        return self._hidden_parts(plane)[2]
+
+    def gap_depths(self, plane: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """For each gap (the order of :meth:`gaps`): whether it opens a concavity, and how
+        deep the unseen space behind it goes.
+
+        Returns
+        -------
+        mouth : (G,) bool
+            The gap's outer side was seen empty by some view: its missing contour runs
+            inward, into the material's side (a bore, a pocket, a slot).
+        depth : (G,) float64, model units
+            From the chord's midpoint along its normal (inward for a mouth, outward for a
+            far side) to where the unseen space ends (crossview.model.hidden).
+        """
+        return self._hidden_parts(plane)[:2]
+
+    def _hidden_parts(self, plane):
+        """(mouth, depth, hidden length) of every gap, or plane ``plane``'s."""
         ks = range(len(self.planes)) if plane is None else [plane]
         extent = self._extent(self._pieces)
         parts = [self._plane_hidden(k, self._pieces[k], len(self._free), extent) for k in ks]
-        return np.concatenate(parts) if parts else np.zeros(0)
+        if not parts:
+            return np.zeros(0, bool), np.zeros(0), np.zeros(0)
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
     @staticmethod
     def _extent(pieces_by_plane) -> float:
@@ -458,17 +479,19 @@ class CrossSectionModel:
         sides = [np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max() for ps in planes if ps]
         return float(max(sides)) if sides else 0.0
 
-    def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> np.ndarray:
-        """Plane k's hidden lengths for the pieces ``pieces``, the first ``maps`` free-space
-        maps and the model's ``extent`` (kept until any of them changes)."""
+    def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> tuple:
+        """Plane k's (mouth, depth) per gap for the pieces ``pieces``, the first ``maps``
+        free-space maps and the model's ``extent`` (kept until any of them changes)."""
         if all(p.closed for p in pieces):
-            return np.zeros(0)
+            return np.zeros(0, bool), np.zeros(0), np.zeros(0)
         key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
         c = self._hidden.get(k)
         if c is not None and len(c[0][0]) == len(key[0]) and all(a is b for a, b in zip(c[0][0], key[0])) \
                 and c[0][1:] == key[1:]:
             return c[1]
-        out = hidden_lengths(self.planes[k], pieces, _pairs(pieces), self._free[:maps], extent)
+        pairs = _pairs(pieces)
+        mouth, depth = gap_depths(self.planes[k], pieces, pairs, self._free[:maps], extent)
+        out = (mouth, depth, np.array([c for _, _, c in pairs], float) + 2 * depth)
         self._hidden[k] = (key, out)
         return out
 
@@ -478,7 +501,7 @@ class CrossSectionModel:
         if measured == 0:
             return 0.0
         extent = self._extent(self._pieces if len(pieces_by_plane) < len(self._pieces) else pieces_by_plane)
-        hidden = sum(float(self._plane_hidden(k, ps, maps, extent).sum()) for k, ps in pieces_by_plane.items())
+        hidden = sum(float(self._plane_hidden(k, ps, maps, extent)[-1].sum()) for k, ps in pieces_by_plane.items())
         return measured / (measured + hidden)
 
     def _completeness_now(self):
