@@ -41,7 +41,7 @@ SCENES = {
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))
-@pytest.mark.parametrize("ring", [(4, 35.0), (5, 60.0)], ids=["4@35", "5@60"])
+@pytest.mark.parametrize("ring", [(3, 10.0), (4, 35.0), (5, 60.0)], ids=["3@10", "4@35", "5@60"])
 def test_completeness_never_claims_more_than_is_covered(name, ring):
     solid = SCENES[name]()
     scene = cv.Scene([(name, solid)], [])

@@ -15,7 +15,9 @@ chord's normal from its midpoint:
   far as the first point some view saw empty, but no further than the largest section
   the model holds is wide (or the chord, if longer): the far side of a part seen from one
   side only is bounded by nothing the views saw, and a part no deeper than its sections
-  are wide is assumed (docs/model.md).
+  are wide is assumed (docs/model.md). A far side is also measured inward, as a mouth is,
+  and the deeper of the two taken: a chord may cross the concavity it hides (from deep on
+  one wall to the mouth of the other), its missing contour then on the material's side.
 
 Gaps that look into the same unseen space (their swept rectangles overlap: the pieces of a
 part seen from one side, paired across its front, all look at its one far side) count it
@@ -62,8 +64,8 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     mouth : (len(pairs),) bool
         The gaps whose outer side some view saw empty: their missing contour runs inward.
     depth : (len(pairs),) float64, model units
-        How far the unseen space goes from the chord's midpoint, inward for a mouth, outward
-        otherwise (0 for a gap whose space another gap counts already).
+        How far the unseen space goes from the chord's midpoint, inward for a mouth, the
+        deeper way otherwise (0 for a gap whose space another gap counts already).
 
     Notes
     -----
@@ -73,9 +75,9 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     side (at a quarter and at half the chord from its midpoint) lie where some view saw
     empty space (a beam measured a surface more than a sixty-fourth of the chord beyond
     them). A mouth's depth runs inward to the first measured contour (any piece of the
-    plane, loops included) or the edge of the pieces' box; a far side's runs outward to
-    the first sample some view saw empty or the first measured contour, at most
-    ``max(chord, extent)``.
+    plane, loops included) or the edge of the pieces' box; a far side's is the deeper of
+    that and the outward one: to the first sample some view saw empty or the first
+    measured contour, at most ``max(chord, extent)``.
     The bound holds for concavities that run straight in and far sides that bulge out no
     further than the unseen space; a concavity that turns corners behind its mouth may
     hide more. A hole on a plane without gaps, that no view saw at all, is not counted.
@@ -102,31 +104,43 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     cap = np.maximum(r, float(extent))  # how far a far side may run out
     seen = _seen(plane, probes, np.repeat(tol, probes.shape[1]), free_maps)
     mouth = seen.reshape(len(pairs), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
-    depth = np.zeros(len(pairs))
-    # far sides: outward, to the first sample seen empty, at most one chord
+    # far sides: outward, to the first sample seen empty, at most the cap
+    out_depth = np.zeros(len(pairs))
     far = np.flatnonzero(~mouth)
     if len(far):
         s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * cap[far, None, None]
         ray = mid[far, None, :] + s * outward[far, None, :]
         hit = _seen(plane, ray, np.repeat(tol[far], SAMPLES), free_maps).reshape(len(far), SAMPLES)
         first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
-        depth[far] = first / SAMPLES * cap[far]
-    for g in range(len(pairs)):
-        # (and either kind stops at a measured contour: the missing one cannot run through it)
-        sign = -1.0 if mouth[g] else 1.0
-        reach = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0)))) if mouth[g] else depth[g]
-        start = mid[g] + sign * 2 * tol[g] * outward[g]
-        if reach <= 2 * tol[g]:
-            continue
-        ray = shapely.LineString([start, mid[g] + sign * reach * outward[g]])
-        if mouth[g]:
-            ray = shapely.intersection(ray, box)
-            ends = shapely.get_coordinates(ray)
-            depth[g] = float(np.max(np.hypot(*(ends - mid[g]).T))) if len(ends) else 0.0
-        hits = shapely.get_coordinates(shapely.intersection(ray, walls))
-        if len(hits):
-            depth[g] = min(depth[g], float(np.min(np.hypot(*(hits - mid[g]).T))))
-    return mouth, _once(t, h, np.where(mouth, -1.0, 1.0)[:, None] * outward, depth)
+        out_depth[far] = first / SAMPLES * cap[far]
+    # every gap, inward: to the first measured contour or the pieces' box (a mouth's concavity;
+    # and a far side's chord may cross the concavity it hides, from deep on one wall to the
+    # mouth of the other, the hidden contour then lying on the material's side)
+    across = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0))))
+    in_depth = np.array([_to_wall(mid[g], -outward[g], across, 2 * tol[g], walls, box) for g in range(len(pairs))])
+    # (and outward, too, the missing contour cannot run through a measured one)
+    out_depth = np.array([_to_wall(mid[g], outward[g], out_depth[g], 2 * tol[g], walls, None) for g in range(len(pairs))])
+    inward = mouth | (in_depth > out_depth)
+    depth = np.where(inward, in_depth, out_depth)
+    return mouth, _once(t, h, np.where(inward, -1.0, 1.0)[:, None] * outward, depth)
+
+
+def _to_wall(mid, direction, reach, skip, walls, box) -> float:
+    """Distance from ``mid`` along ``direction`` (unit) to the first measured contour beyond
+    ``skip``, at most ``reach`` (and within ``box`` when given)."""
+    if reach <= skip:
+        return max(reach, 0.0)
+    ray = shapely.LineString([mid + skip * direction, mid + reach * direction])
+    far = reach
+    if box is not None:
+        ends = shapely.get_coordinates(shapely.intersection(ray, box))
+        if not len(ends):
+            return 0.0
+        far = float(np.max(np.hypot(*(ends - mid).T)))
+    hits = shapely.get_coordinates(shapely.intersection(ray, walls))
+    if len(hits):
+        far = min(far, float(np.min(np.hypot(*(hits - mid).T))))
+    return far
 
 
 def _once(t, h, normal, depth) -> np.ndarray:
