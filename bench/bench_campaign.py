@@ -69,15 +69,13 @@ def _serial(folder: str, one_core: bool = False) -> dict:
 
 
 def _distributed(folder: str, workers: int) -> dict:
-    from distributed import Client, LocalCluster
-
     import crossview as cv
     from crossview.distributed import fuse_distributed
+    from crossview.distributed.cluster import client_for
 
     files = [str(f) for f in sorted(Path(folder).glob("scan-*.npz"))]
     planes = cv.parse_planes(Path(folder) / "planes.toml")
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as lc, \
-            Client(lc) as client:
+    with client_for(workers) as client:  # (the cluster crossview model --workers starts)
         client.run(_warm)  # (the workers' imports and kernels, not the run's)
         t = time.perf_counter()
         model = fuse_distributed(files, planes, client)

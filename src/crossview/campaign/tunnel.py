@@ -219,6 +219,7 @@ def write_tunnel_campaign(out, design: TunnelDesign, stations: int, rows: int, c
 
 def _write(written, out, design, solid, rings, stations, rows, cols, seed, overbreak, noise_sigma, rng) -> dict:
     from ..geometry import Pose, look_at_rotation
+    from ..rangeimage import RangeImage
     from ..scene import Scene
     from ..sensors import NoiseModel, Sensor, SphericalDevice
 
@@ -236,6 +237,9 @@ def _write(written, out, design, solid, rings, stations, rows, cols, seed, overb
         pose = Pose(look_at_rotation(pos, pos + t[k], [0, 0, 1]), pos)
         noise = NoiseModel(sigma=noise_sigma, seed=seed * 100003 + k) if noise_sigma > 0 else None
         view = scene.scan_sensor(Sensor(f"scan-{k:03d}", dev, pose, noise=noise))
+        # as a surveyor's scanner gives it: the ranges, without the simulation's truth (which
+        # object and at what incidence each beam hit: a third of the file, and of its reading)
+        view = RangeImage(view.ranges, view.device, view.pose, view.units, view.name, view.noise, view.max_range)
         path = out / f"scan-{k:03d}.npz"
         written.write(path, view.save)
         files.append(path.name)

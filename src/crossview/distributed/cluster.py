@@ -30,6 +30,15 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
         return
     if not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"--workers: expected a positive number of worker processes, got {workers!r}")
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    import dask
+
+    # Dask starts its workers with MALLOC_TRIM_THRESHOLD_ set, which also fixes glibc's mmap
+    # threshold: every scan-sized temporary of the extraction is then a fresh mapping, its
+    # pages faulted in and zeroed anew (a 4 Mpx scan's preparation took 0.74 s on a worker
+    # against 0.64 s without it). A worker here holds a scan at a time, so its heap stays small.
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         yield client
