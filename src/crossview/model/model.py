@@ -160,7 +160,8 @@ class CrossSectionModel:
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
-        self._hidden: dict[int, tuple] = {}  # plane -> (its pieces, maps counted, hidden lengths)
+        # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden))
+        self._hidden: dict[int, tuple] = {}
         self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
         # per plane, its pieces (and their points arrays) as the last update left them, tidied:
         # the next update tidies only what it changes (and what lies beside that)
@@ -457,8 +458,9 @@ class CrossSectionModel:
             The gap's outer side was seen empty by some view: its missing contour runs
             inward, into the material's side (a bore, a pocket, a slot).
         depth : (G,) float64, model units
-            From the chord's midpoint along its normal (inward for a mouth, outward for a
-            far side) to where the unseen space ends (crossview.model.hidden).
+            From the chord's midpoint along its normal (inward for a mouth; for a far side
+            the deeper of inward and outward) to where the unseen space ends; 0 for a gap
+            whose unseen space another gap counts already (crossview.model.hidden).
         """
         return self._hidden_parts(plane)[:2]
 
@@ -480,8 +482,8 @@ class CrossSectionModel:
         return float(max(sides)) if sides else 0.0
 
     def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> tuple:
-        """Plane k's (mouth, depth) per gap for the pieces ``pieces``, the first ``maps``
-        free-space maps and the model's ``extent`` (kept until any of them changes)."""
+        """Plane k's (mouth, depth, hidden length) per gap for the pieces ``pieces``, the first
+        ``maps`` free-space maps and the model's ``extent`` (kept until any of them changes)."""
         if all(p.closed for p in pieces):
             return np.zeros(0, bool), np.zeros(0), np.zeros(0)
         key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
