@@ -8,6 +8,7 @@ a process killed at any moment leaves the file as it was before the add.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
@@ -348,80 +349,70 @@ class ModelDatabase:
         if not store and source is None:
             raise InputError("add: a view kept by reference needs its source file")
         key = CrossSectionModel.view_hash(view)
-        conn = self._conn
         fused = self._fused
         self._fused = None  # until this add commits
-        try:
-            # The write lock first: another process's add waits here until this one commits, and
-            # this one fuses onto the latest snapshot inside the same transaction (fusing first
-            # and writing after let two concurrent adds each write a model holding one view).
-            conn.execute("BEGIN IMMEDIATE")
+        # The write lock first: another process's add waits here until this one commits, and
+        # this one fuses onto the latest snapshot inside the same transaction (fusing first and
+        # writing after let two concurrent adds each write a model holding one view).
+        with self._adding(view.name) as conn:
             last = int(conn.execute("SELECT COALESCE(MAX(seq), 0) FROM views").fetchone()[0])
+            model = fused[1] if fused is not None and fused[0] == last else self.model()
             if conn.execute("SELECT 1 FROM views WHERE hash = ?", (key,)).fetchone() is not None:
-                conn.execute("COMMIT")
                 self._fused = fused
-                model = fused[1] if fused is not None and fused[0] == last else self.model()
                 from ..model import UpdateSummary
 
                 return UpdateSummary(view.name, True, 0.0, 0.0, 0, 0.0, 0, model.completeness)
-            model = fused[1] if fused is not None and fused[0] == last else self.model()
             sections = extract_sections(view, self.planes)
             maps_before = len(model.free_space)
             summary = model.update(view, sections)
             new_maps = list(model.free_space[maps_before:])
-            sec_blob = _npz(_sections_arrays(sections))
-            state = model.state()
-            for key_ in ("free_meta", "free_shape", "free_q"):
-                state.pop(key_)
-            state_blob = _npz(state)
-            free_blob = _npz(maps_state(new_maps)) if new_maps else None
             seq = last + 1
-            _insert_view(conn, seq, view_record(view, key, None, source, store), sec_blob, free_blob, state_blob, model)
+            _insert_view(conn, seq, view_record(view, key, None, source, store), _npz(_sections_arrays(sections)),
+                         _npz(maps_state(new_maps)) if new_maps else None, _state_blob(model), model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
+        self._fused = (seq, model)
+        self._note_units(view.units)
+        return summary
+
+    @contextlib.contextmanager
+    def _adding(self, name: str):
+        """One write transaction for adding view ``name``: committed when the block ends
+        (returns included), rolled back on any error, the file then unchanged."""
+        conn = self._conn
+        try:
+            conn.execute("BEGIN IMMEDIATE")
+            yield conn
             conn.execute("COMMIT")
         except sqlite3.OperationalError as exc:
             _rollback(conn)
-            raise FileFormatError(f"{self.path}: cannot add view {view.name!r} ({exc}); the file is unchanged") from None
+            raise FileFormatError(f"{self.path}: cannot add view {name!r} ({exc}); the file is unchanged") from None
         except BaseException:
             _rollback(conn)
             raise
-        self._fused = (seq, model)
+
+    def _note_units(self, units: str) -> None:
+        """The file's units, fixed by its first view (written in that view's transaction)."""
         if not self.units:
-            self.units = view.units
-            self.meta["units"] = view.units
-        return summary
+            self.units = units
+            self.meta["units"] = units
 
     def add_fused(self, record: dict, free_map, model) -> None:
         """Record a view fused elsewhere (crossview.distributed): its ``record`` (from
         :func:`view_record`, made where the view was read), its free-space map and the model
         after it, in one transaction. The model must be this file's latest plus that view."""
-        conn = self._conn
         self._fused = None
-        try:
-            conn.execute("BEGIN IMMEDIATE")
+        with self._adding(record["name"]) as conn:
             last = int(conn.execute("SELECT COALESCE(MAX(seq), 0) FROM views").fetchone()[0])
             if len(model.views) != last + 1:
                 raise InputError(f"{self.path}: the fused model holds {len(model.views)} views, the file {last}: "
                                  f"it is not this file's model plus one view")
-            state = model.state()
-            for key_ in ("free_meta", "free_shape", "free_q"):
-                state.pop(key_)
             _insert_view(conn, last + 1, record, _npz(record["sections"]),
-                         _npz(maps_state([free_map])) if free_map is not None else None, _npz(state), model)
+                         _npz(maps_state([free_map])) if free_map is not None else None, _state_blob(model), model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (record["units"],))
-            conn.execute("COMMIT")
-        except sqlite3.OperationalError as exc:
-            _rollback(conn)
-            raise FileFormatError(f"{self.path}: cannot add view {record['name']!r} ({exc}); the file is unchanged") from None
-        except BaseException:
-            _rollback(conn)
-            raise
         self._fused = (last + 1, model)
-        if not self.units:
-            self.units = record["units"]
-            self.meta["units"] = record["units"]
+        self._note_units(record["units"])
 
     def truncated_copy(self, seq: int, path) -> "ModelDatabase":
         """A new file holding views 1..seq and the model after them (history restore)."""
@@ -483,6 +474,15 @@ def view_record(view: RangeImage, key: str, sections, source: Path | None = None
     if sections is not None:
         rec["sections"] = _sections_arrays(sections)
     return rec
+
+
+def _state_blob(model) -> bytes:
+    """The model's state as a snapshot stores it: without the free-space maps (each view's
+    own map is stored with its view)."""
+    state = model.state()
+    for key in ("free_meta", "free_shape", "free_q"):
+        state.pop(key)
+    return _npz(state)
 
 
 def _insert_view(conn, seq: int, rec: dict, sec_blob: bytes, free_blob, state_blob: bytes, model) -> None:
