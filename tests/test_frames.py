@@ -110,3 +110,23 @@ def test_non_rigid_pose_is_rejected():
         cv.Pose(np.eye(3) * 1.01, [0, 0, 0])
     with pytest.raises(cv.InputError, match="finite"):
         cv.Pose(np.eye(3), [0, np.nan, 0])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_spherical_devices_neighbour_angles_in_closed_form_are_those_of_its_directions(seed):
+    # (the extraction's jump rule reads them: the closed form must change nothing)
+    from crossview.sensors.devices import DeviceModel
+
+    rng = np.random.default_rng(seed)
+    devices = [cv.SphericalDevice(64, 256, (-85.0, 75.0), (-180.0, 180.0))]
+    for _ in range(10):
+        a = sorted(rng.uniform(-89.0, 89.0, 2))
+        b = sorted(rng.uniform(-180.0, 180.0, 2))
+        devices.append(cv.SphericalDevice(int(rng.integers(2, 300)), int(rng.integers(2, 300)),
+                                          tuple(a[::-1] if rng.random() < 0.3 else a), tuple(b)))
+    for dev in devices:
+        along, down = dev.neighbour_angles()
+        ref_along, ref_down = DeviceModel.neighbour_angles(dev)
+        assert along.shape == (dev.rows, dev.cols - 1) and down.shape == (dev.rows - 1, dev.cols)
+        assert along.dtype == down.dtype == np.float32
+        assert np.array_equal(along, ref_along) and np.array_equal(down, ref_down), dev

@@ -182,8 +182,7 @@ def _noise_slack(view: RangeImage) -> float:
 def _device_geometry(device):
     """Beams, neighbour angles and tile cones of a device model (cached: they never change)."""
     d = np.ascontiguousarray(device.directions(), dtype=np.float64)
-    ang_h = (2 * np.arcsin(np.clip(np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1) / 2, 0, 1))).astype(np.float32)
-    ang_v = (2 * np.arcsin(np.clip(np.linalg.norm(d[1:] - d[:-1], axis=-1) / 2, 0, 1))).astype(np.float32)
+    ang_h, ang_v = device.neighbour_angles()
     if isinstance(device, GridDevice):
         ang_h, ang_v = _robust_steps(ang_h, 1), _robust_steps(ang_v, 0)
     H, W = device.shape

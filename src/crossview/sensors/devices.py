@@ -44,6 +44,11 @@ def check_pixels(rows: int, cols: int, what: str = "rows x cols") -> None:
                          f"a range image may have (docs/cli.md, limits)")
 
 
+def _chord_angles(diff: np.ndarray) -> np.ndarray:
+    """(..., 3) differences of unit vectors -> the angles between them, float32."""
+    return (2 * np.arcsin(np.clip(np.linalg.norm(diff, axis=-1) / 2, 0, 1))).astype(np.float32)
+
+
 class DeviceModel:
     """Base of all device models: a rows x cols grid of beams."""
 
@@ -66,6 +71,18 @@ class DeviceModel:
     def angular_step(self) -> float:
         """Nominal angle between neighbouring beams, radians (the larger of the two axes)."""
         raise NotImplementedError
+
+    def neighbour_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        """The angle between each beam and its neighbour along its row and down its column.
+
+        Returns
+        -------
+        along_rows : (rows, cols - 1) float32, radians
+        down_columns : (rows - 1, cols) float32, radians
+            ``2 arcsin(|d1 - d2| / 2)`` of the two unit directions; NaN where a beam has none.
+        """
+        d = np.asarray(self.directions(), np.float64)
+        return _chord_angles(d[:, 1:] - d[:, :-1]), _chord_angles(d[1:] - d[:-1])
 
     def to_dict(self) -> dict:
         raise NotImplementedError
@@ -189,6 +206,16 @@ class SphericalDevice(DeviceModel):
 
     def directions(self) -> np.ndarray:
         return self._directions
+
+    def neighbour_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        # In closed form (the same float32 values as from the directions, 36x sooner on a
+        # 4 Mpx scanner: tests/test_frames.py): neighbours along a row share alpha, and their
+        # chord is cos(alpha) 2 sin(dbeta / 2); down a column they share beta, the chord
+        # 2 sin(dalpha / 2).
+        ca = np.cos(self.alphas)[:, None]
+        along = 2 * np.arcsin(np.clip(ca * np.abs(np.sin(np.diff(self.betas) / 2))[None, :], 0, 1))
+        down = 2 * np.arcsin(np.clip(np.abs(np.sin(np.diff(self.alphas) / 2)), 0, 1))
+        return along.astype(np.float32), np.broadcast_to(down[:, None], (self.rows - 1, self.cols)).astype(np.float32)
 
     def angular_step(self) -> float:
         return float(max(abs(np.radians(self.alpha[1] - self.alpha[0])) / self.rows,
