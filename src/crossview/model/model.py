@@ -162,6 +162,7 @@ class CrossSectionModel:
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
         # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden))
         self._hidden: dict[int, tuple] = {}
+        self._sides: dict[int, tuple] = {}  # plane -> (its pieces, the larger side of their box)
         self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
         # per plane, its pieces (and their points arrays) as the last update left them, tidied:
         # the next update tidies only what it changes (and what lies beside that)
@@ -473,13 +474,20 @@ class CrossSectionModel:
             return np.zeros(0, bool), np.zeros(0), np.zeros(0)
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
-    @staticmethod
-    def _extent(pieces_by_plane) -> float:
+    def _extent(self, pieces_by_plane) -> float:
         """The largest side of any plane's box of pieces (its own coordinates), over a list or
-        dict by plane: how far an unseen far side may run (crossview.model.hidden)."""
-        planes = pieces_by_plane.values() if isinstance(pieces_by_plane, dict) else pieces_by_plane
-        sides = [np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max() for ps in planes if ps]
-        return float(max(sides)) if sides else 0.0
+        dict by plane: how far an unseen far side may run (crossview.model.hidden). Each
+        plane's side is kept while its list of pieces is the same (a per-plane loop such as
+        an export's would otherwise stack every plane's points once per plane)."""
+        items = pieces_by_plane.items() if isinstance(pieces_by_plane, dict) else enumerate(pieces_by_plane)
+        sides = []
+        for k, ps in items:
+            c = self._sides.get(k)
+            if c is None or c[0] is not ps:
+                c = self._sides[k] = (ps, float(np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max())
+                                      if ps else 0.0)
+            sides.append(c[1])
+        return max(sides, default=0.0)
 
     def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> tuple:
         """Plane k's (mouth, depth, hidden length) per gap for the pieces ``pieces``, the first
