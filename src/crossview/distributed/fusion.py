@@ -44,11 +44,11 @@ def plane_blocks(n_planes: int, n_blocks: int) -> list:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
-def _prepare(source, planes) -> list:
+def _prepare(source, planes, records: bool = True) -> list:
     """The views of one file (or one view object), each extracted, with what its
-    observations need, its free-space map, content hash and database record (runs on a
-    worker; the observations are made on the blocks' workers, from their share of the
-    curves)."""
+    observations need, its free-space map, content hash and (``records``) database record
+    (runs on a worker; the observations are made on the blocks' workers, from their share of
+    the curves)."""
     from pathlib import Path
 
     from ..database.store import view_record
@@ -74,7 +74,8 @@ def _prepare(source, planes) -> list:
         key = CrossSectionModel.view_hash(view)
         out.append(_Prepared(view.name, view.units, key, CrossSectionModel.view_fingerprint(view), slim,
                              np.asarray(view.pose.translation, float), float(view.device.angular_step()),
-                             range_sigma(view), FreeSpaceMap.from_view(view), view_record(view, key, sections, path)))
+                             range_sigma(view), FreeSpaceMap.from_view(view),
+                             view_record(view, key, sections, path) if records else None))
     return out
 
 
@@ -85,6 +86,10 @@ def _block_part(prepared: list, i: int, block) -> _Prepared:
     a, b = block
     t = p.table
     return p._replace(table=t.take((t.plane >= a) & (t.plane < b)), record=None)
+
+
+def _same(value):
+    return value
 
 
 def _count(prepared: list) -> int:
@@ -139,7 +144,8 @@ class _Graph:
     long the campaign.
     """
 
-    def __init__(self, sources, planes, client, blocks, ahead: int | None = None, snapshots: bool = True):
+    def __init__(self, sources, planes, client, blocks, ahead: int | None = None, snapshots: bool = True,
+                 records: bool = True):
         from ..sections.planes import as_family
 
         self.client = client
@@ -151,13 +157,19 @@ class _Graph:
         self.sources = list(sources)
         self.ahead = 2 * threads if ahead is None else max(1, int(ahead))
         self.snapshots = snapshots  # (each block's pieces after every view, or only when asked)
+        self.records = records
         homes = _homes(client, len(self.spans))
         self._pin = [{"workers": [h], "allow_other_workers": True} if h else {} for h in homes]
-        self.states = [client.submit(_new_model, self.planes, pure=False, **self._pin[b])
+        # The planes enter the graph once, as a task's result (a lost worker's copy is made
+        # again): passed to every read, a guide family of 500 planes (170 kB) was pickled by the
+        # client, unpickled and pickled again by the scheduler and unpickled by a worker per
+        # file, seconds of the client process's CPU on the workers' cores.
+        self._planes = client.submit(_same, self.planes, pure=False)
+        self.states = [client.submit(_new_model, self._planes, pure=False, **self._pin[b])
                        for b in range(len(self.spans))]
 
     def _read(self, k: int):
-        return self.client.submit(_prepare, self.sources[k], self.planes, pure=False)
+        return self.client.submit(_prepare, self.sources[k], self._planes, self.records, pure=False)
 
     def views(self):
         """(file future, view index) of every view, in order (a file of several views, such as
@@ -277,11 +289,12 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     """
     from ..model import CrossSectionModel
 
-    g = _Graph(sources, planes, client, blocks, snapshots=False)  # (the blocks' pieces once, at the end)
+    # (the blocks' pieces once, at the end; no database records)
+    g = _Graph(sources, planes, client, blocks, snapshots=False, records=False)
     heads = []
     for f, i in g.views():
         g.fuse(f, i)
-        heads.append(client.submit(lambda prep, i=i: (prep[i].record["hash"], prep[i].name, prep[i].units,
+        heads.append(client.submit(lambda prep, i=i: (prep[i].key, prep[i].name, prep[i].units,
                                                       prep[i].free), f, pure=False))
     if not heads:
         return CrossSectionModel(g.planes)
