@@ -130,3 +130,31 @@ def test_a_spherical_devices_neighbour_angles_in_closed_form_are_those_of_its_di
         assert along.shape == (dev.rows, dev.cols - 1) and down.shape == (dev.rows - 1, dev.cols)
         assert along.dtype == down.dtype == np.float32
         assert np.array_equal(along, ref_along) and np.array_equal(down, ref_down), dev
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_beam_cones_hold_every_beam_of_their_tile(seed):
+    # (the r-buffer culls beams and the extraction finds the pixels near a plane with them:
+    # a beam outside its tile's cone would be lost)
+    rng = np.random.default_rng(seed)
+    d = np.array(cv.SphericalDevice(53, 70, (-30.0, 40.0), (-60.0, 50.0)).directions())
+    d[rng.random(d.shape[:2]) < 0.2] = np.nan  # a grid's empty cells
+    d[:9, :9] = np.nan  # a tile with no beam at all
+    grid = cv.GridDevice(d)
+    d = np.asarray(grid.directions(), np.float64)
+    for tile, overlap in ((8, 0), (8, 1), (16, 0), (5, 3)):
+        axes, angles = grid.beam_cones(tile, overlap)
+        H, W = d.shape[:2]
+        assert axes.shape == (-(-H // tile), -(-W // tile), 3) and angles.shape == axes.shape[:2]
+        for a in range(axes.shape[0]):
+            for b in range(axes.shape[1]):
+                blk = d[a * tile:a * tile + tile + overlap, b * tile:b * tile + tile + overlap].reshape(-1, 3)
+                blk = blk[np.isfinite(blk).all(axis=1)]
+                if not len(blk):
+                    assert np.isnan(angles[a, b]) and np.isnan(axes[a, b]).all()
+                    continue
+                mean = blk.mean(axis=0)
+                np.testing.assert_allclose(axes[a, b], mean / np.linalg.norm(mean), atol=1e-12)
+                worst = np.arccos(np.clip(blk @ axes[a, b], -1, 1)).max()
+                assert abs(angles[a, b] - worst) < 1e-9
+        assert not axes.flags.writeable and not angles.flags.writeable

@@ -522,7 +522,7 @@ def test_a_forked_child_extracts_with_its_own_thread(seed_scene):
 
 
 def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_answer():
-    """Above 2 Mpx the sign is read on every k-th row and column: the same answer as every
+    """Above a quarter of a megapixel the sign is read on every k-th row and column: the same answer as every
     cell, for a grid laid out either way round."""
     import numpy as np
 

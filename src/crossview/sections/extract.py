@@ -222,7 +222,7 @@ def _robust_steps(ang: np.ndarray, axis: int) -> np.ndarray:
 
 
 #: Cells of a grid above which its handedness is read on a subsample of about this many.
-_HANDED_MAX = 1 << 21
+_HANDED_MAX = 1 << 18
 
 
 def _handedness(d: np.ndarray) -> int:
@@ -234,8 +234,9 @@ def _handedness(d: np.ndarray) -> int:
     layout and the other way for a mirrored one (a reversed scan direction, a
     grid stored bottom row first), the same for every curve of the view.
     """
-    # (a large grid's sign read on every k-th row and column: the median of millions of cross
-    # products is theirs, at a twentieth of the time; a 4 Mpx scanner's first scan spent 0.9 s here)
+    # (a large grid's sign read on every k-th row and column: the median of a quarter of a million
+    # cross products is theirs; a 4 Mpx scanner's first scan spent 0.9 s here on every cell, 0.37 s
+    # on a million)
     k = max(1, int(math.ceil(math.sqrt(d.shape[0] * d.shape[1] / _HANDED_MAX))))
     d0 = d[:-1:k, :-1:k]
     s = np.einsum("ijk,ijk->ij", np.cross(d[:-1:k, 1::k] - d0, d[1::k, :-1:k] - d0), d0)

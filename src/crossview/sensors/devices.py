@@ -16,7 +16,6 @@ Conventions (written once, in docs/conventions.md, and tested):
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
@@ -25,6 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_PIXELS
+from . import _cones
 
 __all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "GridDevice", "device_from_dict", "DEVICE_TYPES"]
 
@@ -105,19 +105,9 @@ class DeviceModel:
 
 
 def _beam_cones(d: np.ndarray, tile: int, overlap: int):
-    H, W = d.shape[:2]
-    TH, TW = -(-H // tile), -(-W // tile)
-    n = tile + overlap
-    pad = np.full((TH * tile + overlap, TW * tile + overlap, 3), np.nan)
-    pad[:H, :W] = d
-    win = np.lib.stride_tricks.sliding_window_view(pad, (n, n), axis=(0, 1))[::tile, ::tile]
-    blocks = win.reshape(TH, TW, 3, n * n)  # (tile row, tile col, xyz, beam)
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # (all-empty tiles: NaN, as documented)
-        axes = np.nanmean(blocks, axis=3)
-        axes /= np.linalg.norm(axes, axis=-1, keepdims=True)
-        cos = np.nanmin(np.einsum("abjk,abj->abk", blocks, axes), axis=2)
-    angles = np.arccos(np.clip(cos, -1.0, 1.0))
+    # (a numba pass over the tiles: numpy's sliding windows with an overlap copied every
+    # tile's beams, 0.85 s for a 4 Mpx scanner's first scan against 0.02 s)
+    axes, angles = _cones.beam_cones(np.ascontiguousarray(d, np.float64), int(tile), int(overlap))
     axes.setflags(write=False)
     angles.setflags(write=False)
     return axes, angles

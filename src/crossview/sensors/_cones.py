@@ -1,0 +1,46 @@
+"""Kernel: the cones holding each tile's beams (DeviceModel.beam_cones)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def beam_cones(d, tile, overlap):
+    """(axes (TH, TW, 3), angles (TH, TW)) of unit directions ``d`` (H, W, 3) float64: per
+    tile, the normalised mean of its finite beams (``tile`` + ``overlap`` pixels a side,
+    clipped at the grid's edge) and the largest angle of one from it; NaN for a tile of none."""
+    H, W = d.shape[0], d.shape[1]
+    TH, TW = -(-H // tile), -(-W // tile)
+    axes = np.full((TH, TW, 3), np.nan)
+    angles = np.full((TH, TW), np.nan)
+    for a in range(TH):
+        i0, i1 = a * tile, min(a * tile + tile + overlap, H)
+        for b in range(TW):
+            j0, j1 = b * tile, min(b * tile + tile + overlap, W)
+            sx = sy = sz = 0.0
+            n = 0
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    x, y, z = d[i, j, 0], d[i, j, 1], d[i, j, 2]
+                    if np.isfinite(x) and np.isfinite(y) and np.isfinite(z):
+                        sx += x
+                        sy += y
+                        sz += z
+                        n += 1
+            if n == 0:
+                continue
+            L = np.sqrt(sx * sx + sy * sy + sz * sz)
+            if not L > 0.0:
+                continue
+            ax, ay, az = sx / L, sy / L, sz / L
+            lo = np.inf
+            for i in range(i0, i1):
+                for j in range(j0, j1):
+                    c = d[i, j, 0] * ax + d[i, j, 1] * ay + d[i, j, 2] * az
+                    if c < lo:  # (False for NaN: empty beams are left out)
+                        lo = c
+            axes[a, b, 0], axes[a, b, 1], axes[a, b, 2] = ax, ay, az
+            angles[a, b] = np.arccos(min(max(lo, -1.0), 1.0))
+    return axes, angles
