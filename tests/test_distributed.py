@@ -96,6 +96,25 @@ def test_a_local_cluster_of_two_processes_gives_the_serial_model(scans, tunnel):
         _same(_serial(scans[:2]), again[-1][2])
 
 
+def _worker_settings():
+    import dask
+
+    return os.environ.get("CROSSVIEW_THREADS"), dask.config.get("distributed.worker.profile.enabled")
+
+
+def test_the_local_cluster_of_a_command_fills_the_cores_without_helper_threads():
+    """Workers taking every core run the extraction's helper halves on their own thread, and
+    (no dashboard) do not sample their stacks; fewer workers keep their helper threads."""
+    from crossview.distributed.cluster import client_for
+
+    cores = len(os.sched_getaffinity(0))
+    with client_for(cores) as client:
+        assert set(client.run(_worker_settings).values()) == {("1", False)}
+    if cores > 1:
+        with client_for(1) as client:
+            assert set(client.run(_worker_settings).values()) == {(None, False)}
+
+
 def _start(args, **kw):
     return subprocess.Popen([sys.executable, "-m", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True, **kw)

@@ -534,3 +534,27 @@ def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_ans
         assert d.shape[0] * d.shape[1] > _HANDED_MAX
         full = np.einsum("ijk,ijk->ij", np.cross(d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]), d[:-1, :-1])
         assert _handedness(d) == (1 if np.median(full) > 0 else -1) == (1 if beta[0] < beta[1] else -1)
+
+
+def test_one_thread_extracts_what_two_do(seed_scene, monkeypatch):
+    """CROSSVIEW_THREADS=1 (local Dask workers that take every core) runs the helper halves
+    on the calling thread: the same curves, bit for bit."""
+    from crossview._workers import worker
+    from crossview.sections import extract as ex
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[1])
+    assert view.ranges.size >= ex._HALVES_MIN  # (large enough to be split between threads)
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5)
+    two = cv.extract_sections(view, planes).table
+    monkeypatch.setenv("CROSSVIEW_THREADS", "1")
+    worker.cache_clear()
+    try:
+        assert not hasattr(worker("trace"), "shutdown")  # no pool: the calling thread
+        one = cv.extract_sections(view, planes).table
+    finally:
+        monkeypatch.delenv("CROSSVIEW_THREADS")
+        worker.cache_clear()
+    assert len(two) > 100
+    for a, b in ((one.offsets, two.offsets), (one.plane, two.plane), (one.points2d, two.points2d),
+                 (one.ends, two.ends), (one.closed, two.closed)):
+        assert np.array_equal(a, b)

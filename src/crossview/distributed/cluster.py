@@ -4,6 +4,7 @@ scheduler."""
 from __future__ import annotations
 
 import contextlib
+import os
 
 from ..errors import InputError
 
@@ -38,7 +39,31 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
     # against 0.64 s without it). A worker here holds a scan at a time, so its heap stays small.
     environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
-            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
-        yield client
+    # Workers that take every core between them each run the extraction's helper halves on
+    # their own thread (crossview._workers): a helper thread per worker only competes for the
+    # same cores with the other workers and the scheduler.
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if workers >= cores:
+        environ["CROSSVIEW_THREADS"] = "1"
+    # A local cluster here has no dashboard, so its workers do not sample their own stacks
+    # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores).
+    # (A local cluster's nannies live in this process and write their workers' variables into
+    # its os.environ before each spawn, where they would stay: put back as they were.)
+    before = {k: os.environ.get(k) for k in environ}
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                              "distributed.worker.profile.enabled": False}), \
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+                Client(cluster) as client:
+            _restore(before)
+            yield client
+    finally:
+        _restore(before)
+
+
+def _restore(values: dict) -> None:
+    for k, v in values.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
