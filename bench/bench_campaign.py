@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 
 def _peak_mb() -> float:
     """This process's peak resident memory (VmHWM: since its exec, unlike ru_maxrss)."""
@@ -133,7 +135,7 @@ def main():
     s = min(runs["serial"], key=lambda x: x["seconds"])
     s1 = min(runs["serial1"], key=lambda x: x["seconds"])
     d = min(runs["distributed"], key=lambda x: x["seconds"])
-    same = s["digest"] == d["digest"] == s1["digest"]
+    same = all(r["digest"] == s["digest"] for rs in runs.values() for r in rs)
     print(f"{args.stations} scans of {args.rows} x {args.cols} ({args.rows * args.cols / 1e6:.1f} Mpx), "
           f"{s['planes']} profile planes ({s['closed']} closed), best of {args.rounds} rounds:")
     print(f"  serial            {s['seconds']:7.1f} s  ({1e3 * sum(s['per_scan']) / len(s['per_scan']):.0f} ms a scan), "
@@ -141,6 +143,11 @@ def main():
     print(f"  serial, one core  {s1['seconds']:7.1f} s  ({1e3 * sum(s1['per_scan']) / len(s1['per_scan']):.0f} ms a scan)")
     print(f"  {args.workers} worker processes {d['seconds']:7.1f} s, client peak RSS {d['rss_mb']:.0f} MB, "
           f"workers {', '.join(f'{m:.0f}' for m in d['worker_rss_mb'])} MB")
+    print("  every round (s): " + "; ".join(f"{k} " + ", ".join(f"{r['seconds']:.1f}" for r in rs)
+                                           for k, rs in runs.items()))
+    med = {k: float(np.median([r["seconds"] for r in rs])) for k, rs in runs.items()}
+    print(f"  medians of the rounds: efficiency {med['serial'] / (args.workers * med['distributed']):.2f} "
+          f"against the serial run, {med['serial1'] / (args.workers * med['distributed']):.2f} against one core")
     print(f"  scaling efficiency {s['seconds'] / (args.workers * d['seconds']):.2f} against the serial run, "
           f"{s1['seconds'] / (args.workers * d['seconds']):.2f} against one core (target >= 0.8); "
           f"models identical: {same}")

@@ -114,6 +114,13 @@ def _fuse(fused, part: _Prepared, block, snapshot: bool = True):
     return model, (_block_state(model, block) if snapshot else None)
 
 
+def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
+    """View ``i`` of a file's prepared views into one block's model (:func:`_fuse`), cut to
+    the block's planes where the model lives (one task a block and view: a worker fetches a
+    file's views once for all the blocks it holds)."""
+    return _fuse(fused, _block_part(prepared, i, block), block, snapshot)
+
+
 def _block_state(model, block) -> dict:
     """The pieces of a block's planes as arrays (the model's state, those planes only)."""
     a, b = block
@@ -199,8 +206,7 @@ class _Graph:
         """View i of file f into every block (ahead of the files still to read: each view's
         fusion runs as soon as it can)."""
         for b, span in enumerate(self.spans):
-            part = self.client.submit(_block_part, f, i, span, pure=False, priority=10)
-            self.states[b] = self.client.submit(_fuse, self.states[b], part, span, self.snapshots, pure=False,
+            self.states[b] = self.client.submit(_fuse_part, self.states[b], f, i, span, self.snapshots, pure=False,
                                                 priority=10, **self._pin[b])
 
     def block_states(self) -> list:
