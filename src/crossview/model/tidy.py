@@ -117,6 +117,8 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
     since the plane was last tidied: pairs of unchanged pieces were judged then."""
     out = list(pieces)
     known = {}  # id -> (piece, its end values): pieces the loop did not replace keep theirs
+    if len(out) <= _SCREEN_MAX and not _may_join(out, known, tol_scale, fresh):
+        return out
     changed = True
     while changed:
         changed = False
@@ -176,6 +178,41 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
             if changed:
                 break
     return out
+
+
+#: Planes of at most this many pieces are screened in scalar Python first (the screen's pairs
+#: grow as the square of the pieces; the arrays' fixed cost is about that of 8 x 8 pairs).
+_SCREEN_MAX = 8
+
+
+def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
+    """Whether :func:`close_small_gaps` may find anything to close or join: a screen in
+    scalar Python over the open pieces' ends (a plane holds a few; the array work the rule
+    does for each candidate cost more than the screen on planes with nothing to do). It is
+    looser than every test the rule makes (the larger of its two reaches, a margin of 1e-9 for
+    hypot's last bit), so a plane it lets go has nothing the rule would do. ``known`` receives
+    the pieces' end values, as the rule keeps them."""
+    ends, new = [], []
+    for p in pieces:
+        if p.closed or len(p) < 2:
+            continue
+        e = known[id(p)] = (p, _end_values(p))
+        ends.append((e[1], len(p) >= 3))
+        new.append(fresh is None or bool(fresh(p)))
+    loose = 1.0 + 1e-9
+    for a, (e, big) in enumerate(ends):
+        if not big:
+            continue  # (the rule acts on pieces of three points or more)
+        if new[a] and math.hypot(e.tx - e.hx, e.ty - e.hy) <= (SPUR + 1) * _join_tol(e, e, scale) * loose:
+            return True
+        for b, (f, _) in enumerate(ends):
+            if b != a and (new[a] or new[b]) and math.hypot(e.tx - f.hx, e.ty - f.hy) \
+                    <= 3 * (scale * (e.tfp + f.hfp) + 3 * math.hypot(min(e.tsig, e.tfp), min(f.hsig, f.hfp))) * loose:
+                return True
+    for p in pieces:  # (closed and tiny pieces as the rule records them)
+        if id(p) not in known:
+            known[id(p)] = (p, None)
+    return False
 
 
 def _tail_head_gaps(ends: list, scale: float):
