@@ -221,6 +221,9 @@ def test_view_order_and_repeats_do_not_matter(seed_scene, seed_views, seed_model
                 assert np.mean(d < 0.02) > 0.99 and d.max() < 0.3  # within a footprint everywhere
     before = model.num_points
     assert model.update(seed_views[0]).skipped and model.num_points == before
+    # the views as fused: a repeat leaves no second hash, name or map
+    assert model.view_hashes == tuple(cv.CrossSectionModel.view_hash(v) for v in seed_views)
+    assert model.views == [v.name for v in seed_views] and len(model.free_space) == len(seed_views)
 
 
 def ring_of_sensors(target, count, distance, elevation, rows=400, cols=400, fov=14.0, phase=0.0):

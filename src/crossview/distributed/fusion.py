@@ -297,21 +297,20 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
 
     # (the blocks' pieces once, at the end; no database records)
     g = _Graph(sources, planes, client, blocks, snapshots=False, records=False)
-    heads = []
+    n = 0
     for f, i in g.views():
         g.fuse(f, i)
-        heads.append(client.submit(lambda prep, i=i: (prep[i].key, prep[i].name, prep[i].units,
-                                                      prep[i].free), f, pure=False))
-    if not heads:
+        n += 1
+    if not n:
         return CrossSectionModel(g.planes)
     parts = g.block_states()
-    free, seen, names, units = [], [], [], None
-    for key, name, units_i, fmap in client.gather(heads):
-        if key in seen:
-            continue
-        seen.append(key)
-        names.append(name)
-        units = units or units_i
-        if fmap is not None:
-            free.append(fmap)
+    # Every block's model took every view's hash, name and map (a repeated view skipped, as
+    # update skips it): the first block's are the model's.
+    seen, names, units, free = client.submit(_views_of, g.states[0], pure=False, priority=10).result()
     return CrossSectionModel.from_state(g.planes, _merged(parts, free, seen, names, units))
+
+
+def _views_of(fused) -> tuple:
+    """(content hashes, names, units, free-space maps) of the views a block's model holds."""
+    model = fused[0]
+    return list(model.view_hashes), list(model.views), model.units, list(model.free_space)

@@ -403,6 +403,11 @@ class CrossSectionModel:
         return out
 
     @property
+    def view_hashes(self) -> tuple:
+        """The fused views' content hashes (:meth:`view_hash`), in order, beside ``views``."""
+        return tuple(self._seen)
+
+    @property
     def free_space(self) -> tuple:
         """The fused views' free-space maps (:class:`~crossview.model.carving.FreeSpaceMap`), in order."""
         return tuple(self._free)
