@@ -152,14 +152,17 @@ def _device_bins(device) -> "_Bins | None":
     ok = np.isfinite(d).all(axis=1)
     if ok.sum() < 16:
         return None
-    a = d[ok].mean(axis=0)
+    # (the beams with a direction, copied once and only when some have none: a 4 Mpx
+    # scanner's three copies were half a second of fresh pages)
+    dok = d if ok.all() else d[ok]
+    a = dok.mean(axis=0)
     a /= np.linalg.norm(a)
-    if (d[ok] @ a).min() < MIN_COS:
+    if (dok @ a).min() < MIN_COS:
         return None
     e1 = next(x - (x @ a) * a for x in np.eye(3) if np.linalg.norm(x - (x @ a) * a) > 0.1)
     e1 /= np.linalg.norm(e1)
     axes = np.vstack([e1, np.cross(a, e1), a])
-    loc = d[ok] @ axes.T
+    loc = dok @ axes.T
     g = loc[:, :2] / loc[:, 2:3]
     lo, hi = g.min(axis=0), g.max(axis=0)
     # bins about two pixels wide (gnomonic steps are angles near the axis, larger off it)

@@ -188,9 +188,9 @@ class SphericalDevice(DeviceModel):
         ca, sa = np.cos(self.alphas)[:, None], np.sin(self.alphas)[:, None]
         cb, sb = np.cos(self.betas)[None, :], np.sin(self.betas)[None, :]
         d = np.empty((self.rows, self.cols, 3))
-        d[..., 0] = sb * ca
+        np.multiply(sb, ca, out=d[..., 0])  # (into place: no scan-sized temporaries)
         d[..., 1] = sa
-        d[..., 2] = cb * ca
+        np.multiply(cb, ca, out=d[..., 2])
         d.setflags(write=False)
         return d
 
