@@ -458,3 +458,41 @@ def test_repeats_are_found_by_their_full_hash_behind_the_fingerprint(seed_views)
     restored = cv.CrossSectionModel.from_state(PLANES, model.state())
     assert restored.update(seed_views[0]).skipped and restored.update(twin).skipped
     assert not restored.update(seed_views[1]).skipped
+
+
+def test_the_join_screen_lets_go_only_planes_with_nothing_to_join(monkeypatch):
+    """close_small_gaps screens a plane of a few pieces in scalar Python first: on random
+    planes of 1-8 open arcs (some ends within a join tolerance, some pieces unchanged), the
+    same pieces come back as from the rule's array work alone."""
+    import crossview.model.tidy as tidy
+
+    rng = np.random.default_rng(7)
+    let_go = joined = 0
+    for _ in range(500):
+        pieces = []
+        for _ in range(int(rng.integers(1, 9))):
+            c, r = rng.uniform(-60, 60, 2), rng.uniform(2, 10)
+            a0 = rng.uniform(0, 2 * np.pi)
+            span = rng.uniform(0.5, 6.0) if rng.random() < 0.3 else rng.uniform(0.5, 3.5)
+            t = a0 + np.linspace(0, span, int(rng.integers(3, 40)))
+            pieces.append(_piece(c + r * np.column_stack([np.cos(t), np.sin(t)]), fp=rng.uniform(0.05, 0.6),
+                                 sig=rng.uniform(0.001, 0.3)))
+        stale = {id(p) for p in pieces if rng.random() < 0.3}
+        fresh = (lambda p: id(p) not in stale) if stale else None
+        screened = tidy.close_small_gaps(list(pieces), fresh=fresh)
+        let_go += not tidy._may_join(list(pieces), {}, 2.0, fresh)
+        monkeypatch.setattr(tidy, "_SCREEN_MAX", 0)
+        exact = tidy.close_small_gaps(list(pieces), fresh=fresh)
+        monkeypatch.setattr(tidy, "_SCREEN_MAX", 8)
+        joined += len(exact) < len(pieces) or any(p.closed for p in exact)
+        assert len(screened) == len(exact)
+        for p, q in zip(screened, exact):
+            assert p.closed == q.closed and np.array_equal(p.pts, q.pts)
+    assert let_go > 30 and joined > 15, (let_go, joined)  # (both ways taken)
+    # ends that overshoot each other: 1 mm apart, beyond the join tolerance (0.84 mm) but within
+    # three of it, where the rule cuts the overshoots and joins
+    p = _line_piece(np.arange(0.0, 10.01, 0.25), fp=0.2, sig=0.01)
+    q = _piece(np.column_stack([np.arange(9.0, 20.01, 0.25), np.full(45, 0.05)]), fp=0.2, sig=0.01)
+    assert tidy._may_join([p, q], {}, 2.0, None)
+    (one,) = tidy.close_small_gaps([p, q])
+    assert one.pts[0, 0] == 0.0 and one.pts[-1, 0] == pytest.approx(20.0)

@@ -191,7 +191,7 @@ def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
     does for each candidate cost more than the screen on planes with nothing to do). It is
     looser than every test the rule makes (the larger of its two reaches, a margin of 1e-9 for
     hypot's last bit), so a plane it lets go has nothing the rule would do. ``known`` receives
-    the pieces' end values, as the rule keeps them."""
+    the open pieces' end values, as the rule keeps them (it checks each entry's piece)."""
     ends, new = [], []
     for p in pieces:
         if p.closed or len(p) < 2:
@@ -209,9 +209,6 @@ def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
             if b != a and (new[a] or new[b]) and math.hypot(e.tx - f.hx, e.ty - f.hy) \
                     <= 3 * (scale * (e.tfp + f.hfp) + 3 * math.hypot(min(e.tsig, e.tfp), min(f.hsig, f.hfp))) * loose:
                 return True
-    for p in pieces:  # (closed and tiny pieces as the rule records them)
-        if id(p) not in known:
-            known[id(p)] = (p, None)
     return False
 
 
