@@ -45,14 +45,14 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if workers >= cores:
         environ["CROSSVIEW_THREADS"] = "1"
-    # A local cluster here has no dashboard, so its workers do not sample their own stacks
-    # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores), and
-    # its processes check their event loops' health every second instead of every 20 ms (an
-    # idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so).
     # (A local cluster's nannies live in this process and write their workers' variables into
     # its os.environ before each spawn, where they would stay: put back as they were.)
     before = {k: os.environ.get(k) for k in environ}
     try:
+        # A local cluster here has no dashboard, so its workers do not sample their own stacks
+        # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores),
+        # and its processes check their event loops' health every second instead of every
+        # 20 ms (an idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so).
         with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
                               "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}), \
                 LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \

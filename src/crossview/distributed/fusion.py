@@ -79,15 +79,6 @@ def _prepare(source, planes, records: bool = True) -> list:
     return out
 
 
-def _block_part(prepared: list, i: int, block) -> _Prepared:
-    """View ``i`` of a file, its curves cut to the planes of ``block`` (no record: the
-    client takes that)."""
-    p = prepared[i]
-    a, b = block
-    t = p.table
-    return p._replace(table=t.take((t.plane >= a) & (t.plane < b)), record=None)
-
-
 def _same(value):
     return value
 
@@ -102,23 +93,21 @@ def _new_model(planes):
     return CrossSectionModel(planes)
 
 
-def _fuse(fused, part: _Prepared, block, snapshot: bool = True):
-    """One view into one block's model, and (``snapshot``) that block's pieces after it, else
-    None (in place: a rerun of this task, after a lost worker, meets the view's hash in the
-    model and changes nothing)."""
+def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
+    """View ``i`` of a file's prepared views into one block's model, cut to the block's
+    planes where the model lives (one task a block and view: a worker fetches a file's views
+    once for all the blocks it holds); returns the model and (``snapshot``) that block's
+    pieces after it, else None (in place: a rerun of this task, after a lost worker, meets
+    the view's hash in the model and changes nothing)."""
     from ..model.observe import table_observations
 
     model = fused[0] if isinstance(fused, tuple) else fused
-    observed = table_observations(part.table, model.planes, part.sensor, part.step, part.sigma_r)
-    model.fuse_observed(part.name, part.units, observed, part.free, part.key, part.quick)
+    p = prepared[i]
+    a, b = block
+    table = p.table.take((p.table.plane >= a) & (p.table.plane < b))
+    observed = table_observations(table, model.planes, p.sensor, p.step, p.sigma_r)
+    model.fuse_observed(p.name, p.units, observed, p.free, p.key, p.quick)
     return model, (_block_state(model, block) if snapshot else None)
-
-
-def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
-    """View ``i`` of a file's prepared views into one block's model (:func:`_fuse`), cut to
-    the block's planes where the model lives (one task a block and view: a worker fetches a
-    file's views once for all the blocks it holds)."""
-    return _fuse(fused, _block_part(prepared, i, block), block, snapshot)
 
 
 def _block_state(model, block) -> dict:

@@ -206,8 +206,8 @@ def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
         if new[a] and math.hypot(e.tx - e.hx, e.ty - e.hy) <= (SPUR + 1) * _join_tol(e, e, scale) * loose:
             return True
         for b, (f, _) in enumerate(ends):
-            if b != a and (new[a] or new[b]) and math.hypot(e.tx - f.hx, e.ty - f.hy) \
-                    <= 3 * (scale * (e.tfp + f.hfp) + 3 * math.hypot(min(e.tsig, e.tfp), min(f.hsig, f.hfp))) * loose:
+            if b != a and (new[a] or new[b]) and \
+                    math.hypot(e.tx - f.hx, e.ty - f.hy) <= 3 * _join_tol(e, f, scale) * loose:
                 return True
     return False
 

@@ -7,7 +7,7 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def beam_cones(d, tile, overlap):
+def tile_cones(d, tile, overlap):
     """(axes (TH, TW, 3), angles (TH, TW)) of unit directions ``d`` (H, W, 3) float64: per
     tile, the normalised mean of its finite beams (``tile`` + ``overlap`` pixels a side,
     clipped at the grid's edge) and the largest angle of one from it; NaN for a tile of none."""

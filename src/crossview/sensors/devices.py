@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_PIXELS
-from . import _cones
+from ._cones import tile_cones
 
 __all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "GridDevice", "device_from_dict", "DEVICE_TYPES"]
 
@@ -100,17 +100,13 @@ class DeviceModel:
         cache = self.__dict__.setdefault("_cones", {})  # (frozen dataclasses too: not a field)
         key = (int(tile), int(overlap))
         if key not in cache:
-            cache[key] = _beam_cones(self.directions(), *key)
+            # (a numba pass over the tiles: numpy's sliding windows with an overlap copied every
+            # tile's beams, 0.85 s for a 4 Mpx scanner's first scan against 0.02 s)
+            axes, angles = tile_cones(np.ascontiguousarray(self.directions(), np.float64), *key)
+            axes.setflags(write=False)
+            angles.setflags(write=False)
+            cache[key] = axes, angles
         return cache[key]
-
-
-def _beam_cones(d: np.ndarray, tile: int, overlap: int):
-    # (a numba pass over the tiles: numpy's sliding windows with an overlap copied every
-    # tile's beams, 0.85 s for a 4 Mpx scanner's first scan against 0.02 s)
-    axes, angles = _cones.beam_cones(np.ascontiguousarray(d, np.float64), int(tile), int(overlap))
-    axes.setflags(write=False)
-    angles.setflags(write=False)
-    return axes, angles
 
 
 @dataclass(frozen=True)
