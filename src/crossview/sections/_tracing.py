@@ -333,18 +333,20 @@ def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, sec_max, s
 
 
 @njit(cache=True)
-def to_shared_frame_planes(pts, R, t, uv, origins, plane_of, offsets, flip):
-    """Device points of curves on planes that share one (u, v) frame (a parallel family) to
-    each curve's plane: (P (N, 3) modeling frame, exactly on the plane; Q (N, 2) plane
-    coordinates). Curve c is points offsets[c]:offsets[c + 1] on plane plane_of[c], whose
-    origin is origins[plane_of[c]]; with ``flip`` each curve's points are written in reverse
-    order. One pass: numpy's (N, 3) x (3, 3) products and the gather of the origins cost ten
-    times more."""
+def to_plane_frames(pts, R, t, uvs, origins, plane_of, offsets, flip):
+    """Device points of curves to each curve's plane: (P (N, 3) modeling frame, exactly on the
+    plane; Q (N, 2) plane coordinates). Curve c is points offsets[c]:offsets[c + 1] on plane
+    plane_of[c], whose origin is origins[plane_of[c]] and in-plane axes uvs[plane_of[c]] (rows
+    u, v); with ``flip`` each curve's points are written in reverse order. One pass: numpy's
+    (N, 3) x (3, 3) products and the gather of the origins cost ten times more, and a product
+    that large woke OpenBLAS's threads, which then spun on the other cores (a 4 Mpx scan's
+    extraction on a general family: 0.12 s of CPU each)."""
     n = pts.shape[0]
     P = np.empty((n, 3))
     Q = np.empty((n, 2))
     for c in range(plane_of.shape[0]):
         o = origins[plane_of[c]]
+        uv = uvs[plane_of[c]]
         a, b = offsets[c], offsets[c + 1]
         for i in range(a, b):
             x = R[0, 0] * pts[i, 0] + R[0, 1] * pts[i, 1] + R[0, 2] * pts[i, 2] + t[0] - o[0]

@@ -406,25 +406,15 @@ def _assemble(view, family, raw: _Traced, R, t, sign) -> Sections:
     sizes = np.diff(offsets)
     flip = sign < 0  # every curve reversed: its points, and its two ends
     offsets = np.asarray(offsets, np.int64)
-    if isinstance(family, ParallelPlanes):
-        # One frame for all: the planes' origins differ only along the normal, u and v are shared.
-        origins = np.array([p.origin for p in family.planes])
-        P, Q = _tracing.to_shared_frame_planes(np.ascontiguousarray(pts, np.float64),
-                                               np.ascontiguousarray(R, np.float64), np.asarray(t, np.float64),
-                                               np.ascontiguousarray(family[0].uv), origins,
-                                               np.asarray(plane_of, np.int64), offsets, flip)
+    planes = family.planes if isinstance(family, ParallelPlanes) else list(family)
+    origins = np.array([p.origin for p in planes], np.float64).reshape(-1, 3)
+    if isinstance(family, ParallelPlanes):  # (one frame for all: the origins differ only along the normal)
+        uvs = np.repeat(np.asarray(family[0].uv, np.float64)[None], len(planes), axis=0)
     else:
-        X = pts @ R.T + t
-        Q = np.empty((len(X), 2))
-        P = np.empty_like(X)
-        for c in range(len(plane_of)):
-            sl = slice(int(offsets[c]), int(offsets[c + 1]))
-            plane = family[int(plane_of[c])]
-            Q[sl] = plane.to_2d(X[sl])
-            P[sl] = plane.to_3d(Q[sl])
-        if flip:
-            _tracing.reverse_curves(P, offsets)
-            _tracing.reverse_curves(Q, offsets)
+        uvs = np.array([p.uv for p in planes], np.float64).reshape(-1, 2, 3)
+    P, Q = _tracing.to_plane_frames(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
+                                    np.asarray(t, np.float64), uvs, origins, np.asarray(plane_of, np.int64), offsets,
+                                    flip)
     keep = sizes >= 2
     two = np.flatnonzero(sizes == 2)  # a plane that only touches a sample (a tie at a corner): no curve
     keep[two[np.all(pix[offsets[two]] == pix[offsets[two] + 1], axis=1)]] = False
