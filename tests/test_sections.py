@@ -266,6 +266,62 @@ def test_guide_planes_on_a_tube_give_circles_of_its_radius():
         assert all(np.linalg.norm(c.points - guide[k].origin, axis=1).max() <= 2 * r + 1e-9 for c in sections[k])
 
 
+def _bounded_and_whole(view, guide, r, spline):
+    """The sections of a view on guide planes bounded to ``r`` and on the same planes unbounded,
+    checked against each other: the bounded curves are the runs of the unbounded curves' points
+    inside the discs, in order, and where a curve was cut its cut ends are "bound"."""
+    whole = cv.extract_sections(view, cv.GuidePlanes(guide, step=5.0, radius=100 * r, spline=spline))
+    cut = cv.extract_sections(view, cv.GuidePlanes(guide, step=5.0, radius=r, spline=spline))
+    n_cut = 0
+    for k in range(len(whole)):
+        for c in cut[k]:
+            assert np.hypot(*c.points2d.T).max() <= r
+            # its source: the unbounded curve holding its first point; the run is a stretch of it
+            src = next(w for w in whole[k] if (w.points2d == c.points2d[0]).all(axis=1).any())
+            i = int(np.flatnonzero((src.points2d == c.points2d[0]).all(axis=1))[0])
+            idx = (i + np.arange(len(c))) % len(src)
+            assert np.array_equal(src.points2d[idx], c.points2d) and (src.closed or i + len(c) <= len(src))
+            if len(c) < len(src):
+                n_cut += 1
+                assert not c.closed
+                before = i > 0 or src.closed
+                after = i + len(c) < len(src) or src.closed
+                assert c.end_reasons == ("bound" if before else src.end_reasons[0],
+                                         "bound" if after else src.end_reasons[1])
+                # a run ends where the next point along its source leaves the disc
+                if after:
+                    assert np.hypot(*src.points2d[(i + len(c)) % len(src)]) > r
+        # every point of the unbounded curves inside the disc is in a run (but runs of one point)
+        n_in = sum(int((np.hypot(*w.points2d.T) <= r).sum()) for w in whole[k])
+        n_got = sum(len(c) for c in cut[k])
+        assert n_in - len(list(whole[k])) * 2 <= n_got <= n_in
+    return whole, cut, n_cut
+
+
+def test_bounded_planes_cut_curves_into_runs_inside_their_discs():
+    # Open curves: guide planes 6 mm off a tube's centre line, seen from above (each plane's
+    # arc is centred 6 mm from its origin, so a disc of the tube's radius takes part of it).
+    R, r = 60.0, 10.0
+    tube = cv.torus([0, 0, 0], [0, 0, 1], R, r)
+    sensor = spherical_sensor([0.0, 0.0, 250.0], [0, 0, 0], rows=300, cols=300, alpha=(-18, 18), beta=(-18, 18),
+                              up=(0, 1, 0))
+    angles = np.radians(np.linspace(10, 80, 15))
+    arc = np.column_stack([(R + 6) * np.cos(angles), (R + 6) * np.sin(angles), np.zeros_like(angles)])
+    whole, cut, n_cut = _bounded_and_whole(cv.Scene([("tube", tube)], [sensor]).scan()[0], arc, r, True)
+    assert n_cut >= len(whole) // 2
+    # Closed curves: planes facing the sensor through a ball's front cap, their origins 6 mm
+    # off its axis; a circle that leaves the disc comes out as open runs, "bound" at both ends.
+    ball = cv.sphere([0, 0, 0], 20.0)
+    sensor = spherical_sensor([0.0, 0.0, 250.0], [0, 0, 0], rows=300, cols=300, alpha=(-8, 8), beta=(-8, 8),
+                              up=(0, 1, 0))
+    whole, cut, n_cut = _bounded_and_whole(cv.Scene([("ball", ball)], [sensor]).scan()[0],
+                                           np.array([[6.0, 0.0, 1.0], [6.0, 0.0, 19.0]]), 16.0, False)
+    closed = [c for s in whole for c in s if c.closed]
+    assert len(closed) >= 3 and n_cut >= len(closed)
+    assert not any(c.closed for s in cut for c in s)
+    assert all(c.end_reasons == ("bound", "bound") for s in cut for c in s)
+
+
 def test_radial_planes_through_a_cylinder_axis():
     cyl = cv.cylinder([0, 0, 0], [0, 0, 1], 40, 25)
     sensor = spherical_sensor([0.0, -200.0, 90.0], [0, 0, 20], rows=300, cols=300, alpha=(-15, 15), beta=(-15, 15))

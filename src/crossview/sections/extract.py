@@ -434,53 +434,52 @@ def _assemble(view, family, raw: _Traced, R, t, sign) -> Sections:
 
 
 def _cut_table_to_radius(table: CurveTable, bounds) -> CurveTable:
-    """Each curve cut where it leaves its plane's disc (:func:`_cut_to_radius`), in order."""
-    parts = []
-    for c in range(len(table)):
-        sl = slice(int(table.offsets[c]), int(table.offsets[c + 1]))
-        piece = _Part(table.points[sl], table.points2d[sl], table.columns["pixels"][sl], table.columns["ranges"][sl],
-                      bool(table.closed[c]), table.end_labels(c))
-        for part in _cut_to_radius(piece, bounds[int(table.plane[c])]):
-            if len(part.points) >= 2:
-                parts.append(CurveTable([0, len(part.points)], [table.plane[c]], [part.closed],
-                                        [[int(EndReason.of(x)) for x in (part.ends or ("", ""))]], part.points2d,
-                                        part.points, {"pixels": part.pixels, "ranges": part.ranges}))
-    return CurveTable.concat(parts) if parts else CurveTable.empty()
+    """Each curve cut where it leaves the disc of its plane's radius ``bounds[plane]`` about the
+    plane's origin, in order: the runs of its points inside the disc become open curves whose
+    ends there are BOUND (a closed curve that leaves the disc is cut into open runs); a curve
+    with no point inside is dropped, runs of fewer than two points too.
 
+    The curves left whole (on a tunnel's guide planes, nearly all) are kept as they are; only
+    the few that leave the disc are walked one by one (a curve table a curve cost 70 us, a 4 Mpx
+    scan's thousand curves 0.1 s).
+    """
+    off = table.offsets
+    sizes = np.diff(off)
+    q = table.points2d
+    inside = np.hypot(q[:, 0], q[:, 1]) <= np.asarray(bounds, np.float64)[np.repeat(table.plane, sizes)]
+    count = np.concatenate([[0], np.cumsum(inside)])
+    n_in = count[off[1:]] - count[off[:-1]]
+    whole = (n_in == sizes) & (sizes >= 2)
+    if whole.all():
+        return table
+    # The runs of the curves that leave the disc, each with its source curve (for the order).
+    pieces, source, ends = [], [], []
+    bound = int(EndReason.BOUND)
+    for c in np.flatnonzero((n_in > 0) & (n_in < sizes)):
+        n = int(sizes[c])
+        ins = inside[off[c]:off[c + 1]]
+        idx = np.arange(n)
+        if table.closed[c]:  # (walked from just after an outside point: no run wraps round)
+            idx = (idx + int(np.flatnonzero(~ins)[0]) + 1) % n
+            first, last = bound, bound
+        else:
+            first, last = (int(x) for x in table.ends[c])
+        ins = ins[idx]
+        runs = np.flatnonzero(np.diff(np.concatenate([[0], ins.astype(np.int8), [0]])))
+        for s, e in zip(runs[::2], runs[1::2]):
+            if e - s >= 2:
+                pieces.append(off[c] + idx[s:e])
+                source.append(c)
+                ends.append((first if s == 0 else bound, last if e == n else bound))
+    keep = np.flatnonzero(whole)
+    order = np.argsort(np.concatenate([keep, np.asarray(source, np.int64)]), kind="stable")
+    sizes_out = np.concatenate([sizes[keep], [len(r) for r in pieces]]).astype(np.int64)[order]
+    all_rows = [np.arange(off[c], off[c + 1]) for c in keep] + pieces
+    taken = np.concatenate([all_rows[i] for i in order]) if len(order) else np.zeros(0, np.int64)
+    plane = np.concatenate([table.plane[keep], table.plane[np.asarray(source, np.int64)]])[order]
+    is_closed = np.concatenate([table.closed[keep], np.zeros(len(pieces), bool)])[order]
+    end_codes = np.concatenate([table.ends[keep], np.asarray(ends, np.int8).reshape(-1, 2)])[order]
+    return CurveTable(np.concatenate([[0], np.cumsum(sizes_out)]), plane, is_closed, end_codes, q[taken],
+                      None if table.points is None else table.points[taken],
+                      {k: v[taken] for k, v in table.columns.items()})
 
-class _Part(NamedTuple):
-    """One curve's columns while it is cut to its plane's disc."""
-
-    points: np.ndarray  # (n, 3)
-    points2d: np.ndarray  # (n, 2) plane (u, v)
-    pixels: np.ndarray  # (n, 2) sub-pixel (row, col)
-    ranges: np.ndarray  # (n,)
-    closed: bool
-    ends: tuple  # (start, stop) end labels; empty for a closed curve
-
-
-def _cut_to_radius(piece: _Part, radius) -> list:
-    """Split a curve where it leaves the disc of ``radius`` about the plane origin (end reason "bound")."""
-    P, Q, pxy, rr, is_closed, ends = piece
-    inside = np.hypot(Q[:, 0], Q[:, 1]) <= radius
-    if inside.all():
-        return [piece]
-    if not inside.any():
-        return []
-    n = len(P)
-    if is_closed:
-        # Start the walk just after an outside point so that runs do not wrap around.
-        shift = int(np.flatnonzero(~inside)[0]) + 1
-        idx = (np.arange(n) + shift) % n
-        P, Q, pxy, rr, inside = P[idx], Q[idx], pxy[idx], rr[idx], inside[idx]
-        ends = ("bound", "bound")
-        first_end, last_end = "bound", "bound"
-    else:
-        first_end, last_end = ends
-    out = []
-    runs = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(np.int8), [0]])))
-    for s, e in zip(runs[::2], runs[1::2]):
-        start = first_end if s == 0 else "bound"
-        stop = last_end if e == n else "bound"
-        out.append(_Part(P[s:e], Q[s:e], pxy[s:e], rr[s:e], False, (start, stop)))
-    return out
