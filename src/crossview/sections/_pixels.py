@@ -97,14 +97,23 @@ def candidate_indices(band, tile_mask, tile, r0, r1):
             if tile_mask[ti, tj]:
                 n += tile * tile
     out = np.empty(n, np.int64)
+    cols = np.empty(TW, np.int64)  # the marked tiles of a tile row, found once for its rows
     m = 0
     for ti in range(TH):
         i_lo = max(ti * tile, r0)
         i_hi = min(min((ti + 1) * tile, H - 1), r1)
+        if i_lo >= i_hi:
+            continue
+        # (every pixel row asking every tile of its tile row for its mark was 8x the cells'
+        # own work: a 4 Mpx scan's plane touches 50 of 16384 tiles)
+        nt = 0
+        for tj in range(TW):
+            if tile_mask[ti, tj]:
+                cols[nt] = tj
+                nt += 1
         for i in range(i_lo, i_hi):
-            for tj in range(TW):
-                if not tile_mask[ti, tj]:
-                    continue
+            for q in range(nt):
+                tj = cols[q]
                 for j in range(tj * tile, min((tj + 1) * tile, W - 1)):
                     ba = band[i, j]
                     bb = band[i, j + 1]
