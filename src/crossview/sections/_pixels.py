@@ -298,6 +298,25 @@ def tile_spheres(r, tile_axes, tile_halfsin, tile, centres, radii):
 
 
 @njit(cache=True, nogil=True)
+def tiles_near(centres, radii, n, d, slack, mask):
+    """mask[ti, tj] = tile (ti, tj)'s sphere (:func:`tile_spheres`) meets the plane
+    ``n . x + d = 0`` to within its radius plus ``slack``; returns how many do. (Per plane of a
+    general family over a 4 Mpx scan's 16384 tiles: numpy's product, comparisons and copy took
+    80 us a plane, a scan's 300 planes a tenth of its extraction.)"""
+    TH, TW = radii.shape
+    n0, n1, n2 = n[0], n[1], n[2]
+    count = 0
+    for ti in range(TH):
+        for tj in range(TW):
+            rad = radii[ti, tj]
+            ok = rad >= 0 and abs(centres[ti, tj, 0] * n0 + centres[ti, tj, 1] * n1 + centres[ti, tj, 2] * n2
+                                  + d) <= rad + slack
+            mask[ti, tj] = ok
+            count += ok
+    return count
+
+
+@njit(cache=True, nogil=True)
 def median_along(a, half, axis):
     """Median of the finite values of ``a`` (H, W) float32 within ``half`` pixels along ``axis``
     (0: rows, 1: columns); NaN where the window holds none."""

@@ -381,13 +381,12 @@ def _general(ctx: _Context, family: PlaneFamily, R, t) -> _Traced:
     zero = np.zeros(1)
     top = float(np.nanmax(r)) if np.isfinite(r).any() else 1.0
     parts = []
+    mask = np.empty((TH, TW), np.bool_)  # (each plane's tiles in turn)
     for k, plane in enumerate(family):
         n_dev = R.T @ plane.normal
         d = float(plane.normal @ (t - plane.origin))  # the plane is n . x + d = 0 in the device frame
-        near = (radii >= 0) & (np.abs(centres @ n_dev + d) <= radii + _EPS_REL * top)
-        if not near.any():
+        if not _pixels.tiles_near(centres, radii, n_dev, d, _EPS_REL * top, mask):
             continue
-        mask = np.ascontiguousarray(near)
         out = _trace(ctx, n_dev, d, zero, mask, _TILE, band)
         _pixels.clear_tiles(mask, _TILE, band)
         if len(out.level):
