@@ -199,9 +199,18 @@ class SphericalDevice(DeviceModel):
         # chord is cos(alpha) 2 sin(dbeta / 2); down a column they share beta, the chord
         # 2 sin(dalpha / 2).
         ca = np.cos(self.alphas)[:, None]
-        along = 2 * np.arcsin(np.clip(ca * np.abs(np.sin(np.diff(self.betas) / 2))[None, :], 0, 1))
+        half = np.abs(np.sin(np.diff(self.betas) / 2))[None, :]
+        along = np.empty((self.rows, self.cols - 1), np.float32)
+        # (a few rows at a time, in place: the grid-sized float64 temporaries were half the time)
+        k = max(1, (1 << 16) // max(self.cols, 1))
+        for i in range(0, self.rows, k):
+            x = ca[i:i + k] * half
+            np.clip(x, 0, 1, out=x)
+            np.arcsin(x, out=x)
+            x *= 2
+            along[i:i + k] = x
         down = 2 * np.arcsin(np.clip(np.abs(np.sin(np.diff(self.alphas) / 2)), 0, 1))
-        return along.astype(np.float32), np.broadcast_to(down[:, None], (self.rows - 1, self.cols)).astype(np.float32)
+        return along, np.broadcast_to(down[:, None], (self.rows - 1, self.cols)).astype(np.float32)
 
     def angular_step(self) -> float:
         return float(max(abs(np.radians(self.alpha[1] - self.alpha[0])) / self.rows,
