@@ -149,7 +149,9 @@ def _device_bins(device) -> "_Bins | None":
     than MIN_COS allows.
     """
     d = np.asarray(device.directions(), np.float64).reshape(-1, 3)
-    ok = np.isfinite(d).all(axis=1)
+    # (a whole-array test first: the per-beam one, along rows of three, took 0.1 s for a 4 Mpx
+    # scanner whose beams all have a direction)
+    ok = np.ones(len(d), bool) if np.isfinite(d).all() else np.isfinite(d).all(axis=1)
     if ok.sum() < 16:
         return None
     # (the beams with a direction, copied once and only when some have none: a 4 Mpx
