@@ -23,6 +23,38 @@ def test_spherical_equations_and_pixel_centres():
     assert np.all(np.diff(d[:, 0, 1]) > 0) and np.all(np.diff(d[0, :, 0]) > 0)
 
 
+def test_a_spherical_scanners_beams_in_closed_form_are_its_grids_own():
+    """What the extraction and the carving take of a spherical scanner's beams (some rows and
+    columns, float32 components, tile cones, whether they spread past a cosine) is made without
+    its (H, W, 3) grid: the same values as from the grid, bit for bit, and never a spread the
+    grid does not have."""
+    from crossview.sensors.devices import DeviceModel
+
+    rng = np.random.default_rng(5)
+    devices = [cv.SphericalDevice(64, 512, (-45.0, 45.0), (-180.0, 180.0)),
+               cv.SphericalDevice(40, 30, (10.0, -30.0), (50.0, -60.0)), cv.SphericalDevice(5, 1, (-5.0, 5.0), (0.0, 1.0))]
+    devices += [cv.SphericalDevice(int(rng.integers(2, 40)), int(rng.integers(2, 40)), tuple(rng.uniform(-89, 89, 2)),
+                                   tuple(rng.uniform(-180, 180, 2))) for _ in range(150)]
+    spread = 0
+    for dev in devices:
+        grid = DeviceModel  # (the base class's way: from the whole grid)
+        d = np.asarray(dev.directions())
+        rows, cols = rng.integers(0, dev.rows, 7), rng.integers(0, dev.cols, 5)
+        assert np.array_equal(dev.directions_at(rows, cols), d[np.ix_(rows, cols)])
+        assert all(np.array_equal(a, b) and a.dtype == np.float32
+                   for a, b in zip(dev.components_f32(), grid.components_f32(dev)))
+        for tile, overlap in ((16, 1), (8, 0)):
+            assert all(np.array_equal(a, b, equal_nan=True)
+                       for a, b in zip(dev._tile_cones(tile, overlap), grid._tile_cones(dev, tile, overlap)))
+        m = d.reshape(-1, 3).mean(axis=0)
+        least = (d.reshape(-1, 3) @ (m / np.linalg.norm(m))).min()
+        for cos_min in (0.2, 0.9):
+            if dev.spread_beyond(cos_min):
+                spread += 1
+                assert least < cos_min
+    assert devices[0].spread_beyond(0.2) and spread > 20  # (a full turn, and many more)
+
+
 def test_pinhole_pixel_centres_and_depth():
     dev = cv.PinholeDevice.from_fov(3, 5, fov_x=90.0)
     assert dev.cx == 2.0 and dev.cy == 1.0

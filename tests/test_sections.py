@@ -589,7 +589,9 @@ def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_ans
         d = dev.directions()
         assert d.shape[0] * d.shape[1] > _HANDED_MAX
         full = np.einsum("ijk,ijk->ij", np.cross(d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]), d[:-1, :-1])
-        assert _handedness(d) == (1 if np.median(full) > 0 else -1) == (1 if beta[0] < beta[1] else -1)
+        assert _handedness(dev) == (1 if np.median(full) > 0 else -1) == (1 if beta[0] < beta[1] else -1)
+        # the same from the beams as a grid holds them (directions_at by indexing the grid)
+        assert _handedness(cv.GridDevice(np.array(d))) == _handedness(dev)
 
 
 def test_one_thread_extracts_what_two_do(seed_scene, monkeypatch):

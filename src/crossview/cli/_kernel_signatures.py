@@ -70,5 +70,6 @@ SIGNATURES = {
     ],
     'crossview.sensors._cones:tile_cones': [
         "(Array(float64, 3, 'C', True, aligned=True), int64, int64)",
+        "(Array(float64, 3, 'C', False, aligned=True), int64, int64)",
     ],
 }

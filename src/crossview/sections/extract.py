@@ -39,7 +39,6 @@ _EPS_REL = 8.0 * float(np.finfo(np.float32).eps)
 class _Geometry(NamedTuple):
     """A device's beams as the kernels read them (cached per device)."""
 
-    directions: np.ndarray  #: (H, W, 3) float64 unit beams, device frame
     ang_h: np.ndarray  #: (H, W - 1) float32 angle between row neighbours' beams (a grid's: robust)
     ang_v: np.ndarray  #: (H - 1, W) float32 angle between column neighbours' beams
     axes: np.ndarray  #: (TH, TW, 3) float64 each tile of cells' cone axis
@@ -181,7 +180,6 @@ def _noise_slack(view: RangeImage) -> float:
 @lru_cache(maxsize=8)
 def _device_geometry(device):
     """Beams, neighbour angles and tile cones of a device model (cached: they never change)."""
-    d = np.ascontiguousarray(device.directions(), dtype=np.float64)
     ang_h, ang_v = device.neighbour_angles()
     if isinstance(device, GridDevice):
         ang_h, ang_v = _robust_steps(ang_h, 1), _robust_steps(ang_v, 0)
@@ -190,10 +188,10 @@ def _device_geometry(device):
     cone_axes, angles = device.beam_cones(_TILE, overlap=1)
     axes = np.ascontiguousarray(cone_axes[:TH, :TW])
     halfsin = np.sin(angles[:TH, :TW] / 2) * (1 + 1e-9) + 1e-12
-    soa = tuple(np.ascontiguousarray(d[..., a], dtype=np.float32) for a in range(3))
-    for a in (d, ang_h, ang_v, axes, halfsin, *soa):
+    soa = tuple(device.components_f32())
+    for a in (ang_h, ang_v, axes, halfsin, *soa):
         a.setflags(write=False)
-    return _Geometry(d, ang_h, ang_v, axes, halfsin, soa, _handedness(d))
+    return _Geometry(ang_h, ang_v, axes, halfsin, soa, _handedness(device))
 
 
 #: Half-width (pixels) of the medians that estimate a measured grid's beam steps.
@@ -225,7 +223,7 @@ def _robust_steps(ang: np.ndarray, axis: int) -> np.ndarray:
 _HANDED_MAX = 1 << 18
 
 
-def _handedness(d: np.ndarray) -> int:
+def _handedness(device) -> int:
     """+1 when (d(beam)/d(col) x d(beam)/d(row)) . beam > 0 over the grid (x right, y down, z ahead), else -1.
 
     The marching-squares tables leave the "above" side on the left in image
@@ -237,9 +235,11 @@ def _handedness(d: np.ndarray) -> int:
     # (a large grid's sign read on every k-th row and column: the median of a quarter of a million
     # cross products is theirs; a 4 Mpx scanner's first scan spent 0.9 s here on every cell, 0.37 s
     # on a million)
-    k = max(1, int(math.ceil(math.sqrt(d.shape[0] * d.shape[1] / _HANDED_MAX))))
-    d0 = d[:-1:k, :-1:k]
-    s = np.einsum("ijk,ijk->ij", np.cross(d[:-1:k, 1::k] - d0, d[1::k, :-1:k] - d0), d0)
+    H, W = device.shape
+    k = max(1, int(math.ceil(math.sqrt(H * W / _HANDED_MAX))))
+    r0, r1, c0, c1 = np.arange(0, H - 1, k), np.arange(1, H, k), np.arange(0, W - 1, k), np.arange(1, W, k)
+    d0 = device.directions_at(r0, c0)  # (d[:-1:k, :-1:k], d[:-1:k, 1::k] and d[1::k, :-1:k])
+    s = np.einsum("ijk,ijk->ij", np.cross(device.directions_at(r0, c1) - d0, device.directions_at(r1, c0) - d0), d0)
     s = s[np.isfinite(s)]
     if s.size == 0:
         return 1

@@ -68,6 +68,24 @@ class DeviceModel:
         """(rows, cols, 3) float64 unit beam directions, device frame (read-only, cached)."""
         raise NotImplementedError
 
+    def directions_at(self, rows, cols) -> np.ndarray:
+        """(len(rows), len(cols), 3) float64: the beams of the given rows and columns (int
+        arrays), the same values as ``directions()[np.ix_(rows, cols)]`` (a model of beams in
+        closed form computes them without the whole grid)."""
+        return np.asarray(self.directions(), np.float64)[np.ix_(np.asarray(rows, np.int64), np.asarray(cols, np.int64))]
+
+    def components_f32(self) -> tuple:
+        """The beams' x, y and z components, three (rows, cols) float32 arrays (each the
+        float32 nearest its float64 direction component)."""
+        d = self.directions()
+        return tuple(np.ascontiguousarray(d[..., a], dtype=np.float32) for a in range(3))
+
+    def spread_beyond(self, cos_min: float) -> bool:
+        """True when some beam surely makes an angle wider than ``arccos(cos_min)`` with the
+        beams' mean direction (known without the whole grid of beams); False when that is not
+        known so."""
+        return False
+
     def angular_step(self) -> float:
         """Nominal angle between neighbouring beams, radians (the larger of the two axes)."""
         raise NotImplementedError
@@ -102,11 +120,14 @@ class DeviceModel:
         if key not in cache:
             # (a numba pass over the tiles: numpy's sliding windows with an overlap copied every
             # tile's beams, 0.85 s for a 4 Mpx scanner's first scan against 0.02 s)
-            axes, angles = tile_cones(np.ascontiguousarray(self.directions(), np.float64), *key)
+            axes, angles = self._tile_cones(*key)
             axes.setflags(write=False)
             angles.setflags(write=False)
             cache[key] = axes, angles
         return cache[key]
+
+    def _tile_cones(self, tile: int, overlap: int):
+        return tile_cones(np.ascontiguousarray(self.directions(), np.float64), tile, overlap)
 
 
 @dataclass(frozen=True)
@@ -180,18 +201,73 @@ class SphericalDevice(DeviceModel):
         return b0 + (np.arange(self.cols) + 0.5) * (b1 - b0) / self.cols
 
     @cached_property
+    def _trig(self) -> tuple:
+        """(cos alpha, sin alpha) per row and (cos beta, sin beta) per column, float64."""
+        return np.cos(self.alphas), np.sin(self.alphas), np.cos(self.betas), np.sin(self.betas)
+
+    @cached_property
     def _directions(self) -> np.ndarray:
-        ca, sa = np.cos(self.alphas)[:, None], np.sin(self.alphas)[:, None]
-        cb, sb = np.cos(self.betas)[None, :], np.sin(self.betas)[None, :]
-        d = np.empty((self.rows, self.cols, 3))
-        np.multiply(sb, ca, out=d[..., 0])  # (into place: no scan-sized temporaries)
-        d[..., 1] = sa
-        np.multiply(cb, ca, out=d[..., 2])
+        d = self.directions_at(np.arange(self.rows), np.arange(self.cols))
         d.setflags(write=False)
         return d
 
     def directions(self) -> np.ndarray:
         return self._directions
+
+    # A 4 Mpx scanner's (H, W, 3) float64 beams are 100 MB of fresh pages (a first scan's
+    # largest cost, and a worker's largest array): what the extraction and the carving need of
+    # them is made from the rows' and columns' angles instead, the same values.
+
+    def directions_at(self, rows, cols) -> np.ndarray:
+        ca, sa, cb, sb = self._trig
+        rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+        c, s = ca[rows][:, None], sa[rows][:, None]
+        d = np.empty((len(rows), len(cols), 3))
+        np.multiply(sb[cols][None, :], c, out=d[..., 0])  # (into place: no grid-sized temporaries)
+        d[..., 1] = s
+        np.multiply(cb[cols][None, :], c, out=d[..., 2])
+        return d
+
+    def components_f32(self) -> tuple:
+        ca, sa, cb, sb = self._trig
+        out = tuple(np.empty((self.rows, self.cols), np.float32) for _ in range(3))
+        k = max(1, (1 << 16) // self.cols)  # (a few rows at a time: the products stay in cache)
+        for i in range(0, self.rows, k):
+            c = ca[i:i + k, None]
+            np.multiply(sb[None, :], c, out=out[0][i:i + k], casting="same_kind")
+            out[1][i:i + k] = sa[i:i + k, None]
+            np.multiply(cb[None, :], c, out=out[2][i:i + k], casting="same_kind")
+        return out
+
+    def spread_beyond(self, cos_min: float) -> bool:
+        ca, sa, cb, sb = self._trig
+        step = abs(math.radians(self.beta[1] - self.beta[0])) / self.cols
+        if abs(self.beta[1] - self.beta[0]) >= 360.0 - 1e-9 and self.cols >= 2:
+            # A full turn: each beam has one within a column's step of its opposite in its row,
+            # d . m + d' . m = 2 sin(a) m1 for any unit m, so some beam's cosine to the mean
+            # is at most the least |sin(a)| (plus the step), whatever the mean.
+            return float(np.min(np.abs(sa))) + 2 * step < cos_min - 1e-6
+        # The mean beam in closed form (the grid's mean of products of row and column terms is
+        # the product of their means), and the least cosine to it: min over rows of
+        # sin(a) m1 + cos(a) min over columns of (sin(b) m0 + cos(b) m2), cos(a) > 0.
+        m = np.array([sb.mean() * ca.mean(), sa.mean(), cb.mean() * ca.mean()])
+        norm = float(np.linalg.norm(m))
+        if not norm > 1e-3:  # (a mean that small points where its rounding says)
+            return False
+        m /= norm
+        least = float(np.min(sa * m[1] + ca * float(np.min(sb * m[0] + cb * m[2]))))
+        return least < cos_min - 1e-6  # (a margin far beyond the two means' rounding)
+
+    def _tile_cones(self, tile: int, overlap: int):
+        # a band of tile rows at a time: the same beams, summed in the same order
+        TH, TW = -(-self.rows // tile), -(-self.cols // tile)
+        axes, angles = np.empty((TH, TW, 3)), np.empty((TH, TW))
+        cols = np.arange(self.cols)
+        for a in range(TH):
+            i0, i1 = a * tile, min(a * tile + tile + overlap, self.rows)
+            ax, an = tile_cones(self.directions_at(np.arange(i0, i1), cols), tile, overlap)
+            axes[a], angles[a] = ax[0], an[0]
+        return axes, angles
 
     def neighbour_angles(self) -> tuple[np.ndarray, np.ndarray]:
         # In closed form (the same float32 values as from the directions, 36x sooner on a
