@@ -322,6 +322,34 @@ def test_bounded_planes_cut_curves_into_runs_inside_their_discs():
     assert all(c.end_reasons == ("bound", "bound") for s in cut for c in s)
 
 
+def test_a_planes_tiles_are_found_through_their_blocks_as_tile_by_tile(seed_scene):
+    """The tiles near a plane of a general family are read block by block (a block out of reach
+    keeps its tiles out of it): the same tiles as testing each tile's own sphere, for planes
+    of every direction through the scanned part and past it."""
+    from crossview.sections import _pixels
+    from crossview.sections.extract import _GROUP, _TILE, _device_geometry
+
+    view = seed_scene.scan_sensor(seed_scene.sensors[0])
+    geo = _device_geometry(view.device)
+    TH, TW = geo.halfsin.shape
+    centres, radii = np.zeros((TH, TW, 3)), np.empty((TH, TW))
+    _pixels.tile_spheres(view.ranges, geo.axes, geo.halfsin, _TILE, centres, radii)
+    gc, gr = _pixels.group_spheres(centres, radii, _GROUP)
+    rng = np.random.default_rng(2)
+    mask = np.empty((TH, TW), bool)
+    hits = 0
+    for _ in range(400):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        d = -float(n @ centres[radii >= 0][rng.integers(int((radii >= 0).sum()))]) + rng.normal(scale=2.0)
+        slack = float(rng.choice([0.0, 1e-3]))
+        want = (radii >= 0) & (np.abs(centres @ n + d) <= radii + slack)
+        count = _pixels.tiles_near(centres, radii, gc, gr, _GROUP, n, d, slack, mask)
+        assert np.array_equal(mask, want) and count == int(want.sum())
+        hits += count > 0
+    assert hits > 300
+
+
 def test_radial_planes_through_a_cylinder_axis():
     cyl = cv.cylinder([0, 0, 0], [0, 0, 1], 40, 25)
     sensor = spherical_sensor([0.0, -200.0, 90.0], [0, 0, 20], rows=300, cols=300, alpha=(-15, 15), beta=(-15, 15))

@@ -56,8 +56,11 @@ SIGNATURES = {
     'crossview.sections._pixels:median_along': [
         "(Array(float32, 2, 'C', False, aligned=True), int64, int64)",
     ],
+    'crossview.sections._pixels:group_spheres': [
+        "(Array(float64, 3, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), int64)",
+    ],
     'crossview.sections._pixels:tiles_near': [
-        "(Array(float64, 3, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True))",
+        "(Array(float64, 3, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 3, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), int64, Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True))",
     ],
     'crossview.sections._tracing:reverse_curves': [
         "(Array(float64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True))",

@@ -298,21 +298,67 @@ def tile_spheres(r, tile_axes, tile_halfsin, tile, centres, radii):
 
 
 @njit(cache=True, nogil=True)
-def tiles_near(centres, radii, n, d, slack, mask):
-    """mask[ti, tj] = tile (ti, tj)'s sphere (:func:`tile_spheres`) meets the plane
-    ``n . x + d = 0`` to within its radius plus ``slack``; returns how many do. (Per plane of a
-    general family over a 4 Mpx scan's 16384 tiles: numpy's product, comparisons and copy took
-    80 us a plane, a scan's 300 planes a tenth of its extraction.)"""
+def group_spheres(centres, radii, group):
+    """Spheres holding the tile spheres (:func:`tile_spheres`) of each ``group`` x ``group``
+    block of tiles: (centres (GH, GW, 3), radii (GH, GW)), radius -1 for a block of no valid
+    tile. The radius is widened by a millionth of itself and of the centre's size, far beyond
+    its rounding, so a tile within reach of a plane always has its block within reach too."""
     TH, TW = radii.shape
+    GH, GW = -(-TH // group), -(-TW // group)
+    gc = np.zeros((GH, GW, 3))
+    gr = np.full((GH, GW), -1.0)
+    for a in range(GH):
+        for b in range(GW):
+            n = 0
+            sx = sy = sz = 0.0
+            for ti in range(a * group, min(a * group + group, TH)):
+                for tj in range(b * group, min(b * group + group, TW)):
+                    if radii[ti, tj] >= 0:
+                        sx += centres[ti, tj, 0]
+                        sy += centres[ti, tj, 1]
+                        sz += centres[ti, tj, 2]
+                        n += 1
+            if n == 0:
+                continue
+            cx, cy, cz = sx / n, sy / n, sz / n
+            reach = 0.0
+            for ti in range(a * group, min(a * group + group, TH)):
+                for tj in range(b * group, min(b * group + group, TW)):
+                    if radii[ti, tj] >= 0:
+                        e = np.sqrt((centres[ti, tj, 0] - cx) ** 2 + (centres[ti, tj, 1] - cy) ** 2
+                                    + (centres[ti, tj, 2] - cz) ** 2)
+                        reach = max(reach, e + radii[ti, tj])
+            gc[a, b, 0], gc[a, b, 1], gc[a, b, 2] = cx, cy, cz
+            gr[a, b] = reach * (1 + 1e-6) + 1e-6 * (abs(cx) + abs(cy) + abs(cz))
+    return gc, gr
+
+
+@njit(cache=True, nogil=True)
+def tiles_near(centres, radii, gcentres, gradii, group, n, d, slack, mask):
+    """mask[ti, tj] = tile (ti, tj)'s sphere (:func:`tile_spheres`) meets the plane
+    ``n . x + d = 0`` to within its radius plus ``slack``; returns how many do. The tiles of a
+    block whose sphere (:func:`group_spheres`) is out of reach are not looked at (a plane of a
+    general family touches about 50 of a 4 Mpx scan's 16384 tiles: testing every tile took
+    40 us a plane, 18 ms of a tunnel scan's 499 planes)."""
+    TH, TW = radii.shape
+    GH, GW = gradii.shape
     n0, n1, n2 = n[0], n[1], n[2]
     count = 0
-    for ti in range(TH):
-        for tj in range(TW):
-            rad = radii[ti, tj]
-            ok = rad >= 0 and abs(centres[ti, tj, 0] * n0 + centres[ti, tj, 1] * n1 + centres[ti, tj, 2] * n2
-                                  + d) <= rad + slack
-            mask[ti, tj] = ok
-            count += ok
+    for a in range(GH):
+        for b in range(GW):
+            gr = gradii[a, b]
+            far = not (gr >= 0 and abs(gcentres[a, b, 0] * n0 + gcentres[a, b, 1] * n1 + gcentres[a, b, 2] * n2
+                                       + d) <= gr + slack)
+            for ti in range(a * group, min(a * group + group, TH)):
+                for tj in range(b * group, min(b * group + group, TW)):
+                    if far:
+                        mask[ti, tj] = False
+                        continue
+                    rad = radii[ti, tj]
+                    ok = rad >= 0 and abs(centres[ti, tj, 0] * n0 + centres[ti, tj, 1] * n1
+                                          + centres[ti, tj, 2] * n2 + d) <= rad + slack
+                    mask[ti, tj] = ok
+                    count += ok
     return count
 
 

@@ -370,6 +370,10 @@ def _parallel(ctx: _Context, family: ParallelPlanes, R, t) -> _Traced:
     return out._replace(level=order[out.level])  # sorted levels back to plane indices
 
 
+#: Tiles a side of the blocks a general family's plane tests before their tiles.
+_GROUP = 8
+
+
 def _general(ctx: _Context, family: PlaneFamily, R, t) -> _Traced:
     """Plane by plane, each over the tiles of pixels whose points can lie near it."""
     r, axes, halfsin = ctx.ranges, ctx.geometry.axes, ctx.geometry.halfsin
@@ -382,10 +386,11 @@ def _general(ctx: _Context, family: PlaneFamily, R, t) -> _Traced:
     top = float(np.nanmax(r)) if np.isfinite(r).any() else 1.0
     parts = []
     mask = np.empty((TH, TW), np.bool_)  # (each plane's tiles in turn)
+    g_centres, g_radii = _pixels.group_spheres(centres, radii, _GROUP)
     for k, plane in enumerate(family):
         n_dev = R.T @ plane.normal
         d = float(plane.normal @ (t - plane.origin))  # the plane is n . x + d = 0 in the device frame
-        if not _pixels.tiles_near(centres, radii, n_dev, d, _EPS_REL * top, mask):
+        if not _pixels.tiles_near(centres, radii, g_centres, g_radii, _GROUP, n_dev, d, _EPS_REL * top, mask):
             continue
         out = _trace(ctx, n_dev, d, zero, mask, _TILE, band)
         _pixels.clear_tiles(mask, _TILE, band)
