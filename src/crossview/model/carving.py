@@ -148,7 +148,7 @@ def _device_bins(device) -> "_Bins | None":
     perpendicular to it, e2 = a x e1. Returns the binning, or None when the beams spread more
     than MIN_COS allows.
     """
-    if device.rows * device.cols < 16 or device.spread_beyond(MIN_COS):
+    if device.spread_beyond(MIN_COS):
         return None  # (known without the beams: a terrestrial scanner's full turn)
     d = np.asarray(device.directions(), np.float64).reshape(-1, 3)
     # (a whole-array test first: the per-beam one, along rows of three, took 0.1 s for a 4 Mpx

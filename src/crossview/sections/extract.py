@@ -410,12 +410,7 @@ def _assemble(view, family, raw: _Traced, R, t, sign) -> Sections:
     sizes = np.diff(offsets)
     flip = sign < 0  # every curve reversed: its points, and its two ends
     offsets = np.asarray(offsets, np.int64)
-    planes = family.planes if isinstance(family, ParallelPlanes) else list(family)
-    origins = np.array([p.origin for p in planes], np.float64).reshape(-1, 3)
-    if isinstance(family, ParallelPlanes):  # (one frame for all: the origins differ only along the normal)
-        uvs = np.repeat(np.asarray(family[0].uv, np.float64)[None], len(planes), axis=0)
-    else:
-        uvs = np.array([p.uv for p in planes], np.float64).reshape(-1, 2, 3)
+    uvs, origins = family.frames()
     P, Q = _tracing.to_plane_frames(np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(R, np.float64),
                                     np.asarray(t, np.float64), uvs, origins, np.asarray(plane_of, np.int64), offsets,
                                     flip)

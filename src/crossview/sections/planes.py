@@ -56,8 +56,18 @@ class PlaneFamily:
     @functools.cached_property
     def _frames(self):
         """Every plane's (u, v) stacked (K, 2, 3), origins (K, 3), and whether all share (u, v)."""
-        uv = np.stack([np.vstack([p.u, p.v]) for p in self.planes])
-        return uv, np.stack([p.origin for p in self.planes]), bool(np.all(uv == uv[0]))
+        uv = np.array([np.vstack([p.u, p.v]) for p in self.planes], np.float64).reshape(-1, 2, 3)
+        origins = np.array([p.origin for p in self.planes], np.float64).reshape(-1, 3)
+        for a in (uv, origins):
+            a.setflags(write=False)
+        return uv, origins, bool(len(uv) and np.all(uv == uv[0]))
+
+    def frames(self) -> tuple:
+        """(uv (K, 2, 3), origins (K, 3)) float64, model units, read-only: every plane's
+        in-plane axes (rows u, v; plane coordinates are ``(X - origin) @ uv[k].T``) and origin,
+        made once per family."""
+        uv, origins, _ = self._frames
+        return uv, origins
 
     def to_3d(self, plane, points2d) -> np.ndarray:
         """Plane.to_3d for many points at once, each on its own plane.
