@@ -78,6 +78,30 @@ def test_plane_blocks_cover_the_planes_once():
         plane_blocks(10, 0)
 
 
+def test_a_worker_is_sent_only_its_blocks_curves_of_a_scan(tunnel):
+    """What crosses to a block's worker is the scan's curves on that worker's planes, every
+    one of them: the shares of a partition of the blocks partition the scan's curves."""
+    from crossview.distributed.fusion import _prepare, _share
+
+    tunnel_scans, tunnel_planes = tunnel
+    planes = cv.parse_planes(tunnel_planes)
+    spans = plane_blocks(len(planes), 4)
+    (p,) = _prepare(str(tunnel_scans[4]), planes, records=False)
+    t = p.table
+    shares = [_share([p], spans[k::2])[0] for k in (0, 1)]
+    for k, s in enumerate(shares):
+        mine = np.zeros(len(t.plane), bool)
+        for a, b in spans[k::2]:
+            mine |= (t.plane >= a) & (t.plane < b)
+        assert 0 < len(s.table.plane) < len(t.plane)
+        assert np.array_equal(s.table.plane, t.plane[mine])
+        kept = np.concatenate([np.arange(t.offsets[i], t.offsets[i + 1]) for i in np.flatnonzero(mine)])
+        assert np.array_equal(s.table.points2d, t.points2d[kept])
+        assert np.array_equal(s.table.columns["ranges"], t.columns["ranges"][kept])
+        assert (s.name, s.key, s.sensor.tolist(), s.step) == (p.name, p.key, p.sensor.tolist(), p.step)
+    assert sum(len(s.table.points2d) for s in shares) == len(t.points2d)
+
+
 def test_a_local_cluster_of_two_processes_gives_the_serial_model(scans, tunnel):
     """The seed (parallel planes, free-space carving) and the tunnel (guide planes, 360-degree
     scans): bit for bit the serial model, whatever the plane blocks."""

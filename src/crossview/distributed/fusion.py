@@ -1,7 +1,8 @@
 """The model from many scans on Dask distributed: each scan read and its sections extracted
 on a worker (a map: scans never pass through the client), each block of planes fused on a
-worker view by view in the scans' order (a reduce by plane block), the client given only the
-fused contours and the views' free-space maps.
+worker view by view in the scans' order (a reduce by plane block; a worker is sent only its
+blocks' share of a scan's curves), the client given only the fused contours and the views'
+free-space maps.
 
 The result is the serial model's: a plane is fused from its own observations and the views'
 free-space maps only (CrossSectionModel.fuse_observed), so a model given one block's
@@ -93,10 +94,24 @@ def _new_model(planes):
     return CrossSectionModel(planes)
 
 
+def _share(prepared: list, spans) -> list:
+    """A file's prepared views with only the curves on the planes of ``spans`` (the blocks
+    one worker holds): what crosses the network to that worker, instead of every plane's
+    curves (a tunnel scan's curves lie mostly in one block)."""
+    out = []
+    for p in prepared:
+        plane = p.table.plane
+        keep = np.zeros(len(plane), bool)
+        for a, b in spans:
+            keep |= (plane >= a) & (plane < b)
+        out.append(p._replace(table=p.table.take(keep)))
+    return out
+
+
 def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
-    """View ``i`` of a file's prepared views into one block's model, cut to the block's
-    planes where the model lives (one task a block and view: a worker fetches a file's views
-    once for all the blocks it holds); returns the model and (``snapshot``) that block's
+    """View ``i`` of a file's prepared views (its share for the block's worker) into one
+    block's model, cut to the block's planes where the model lives (one task a block and
+    view); returns the model and (``snapshot``) that block's
     pieces after it, else None (in place: a rerun of this task, after a lost worker, meets
     the view's hash in the model and changes nothing)."""
     from ..model.observe import table_observations
@@ -156,6 +171,10 @@ class _Graph:
         self.records = records
         homes = _homes(client, len(self.spans))
         self._pin = [{"workers": [h], "allow_other_workers": True} if h else {} for h in homes]
+        self._groups = {}  # home worker -> its blocks
+        for b, h in enumerate(homes):
+            self._groups.setdefault(h, []).append(b)
+        self._shares = (None, {})  # (file future's key, home -> that file's share for it)
         # The planes enter the graph once, as a task's result (a lost worker's copy is made
         # again): passed to every read, a guide family of 500 planes (170 kB) was pickled by the
         # client, unpickled and pickled again by the scheduler and unpickled by a worker per
@@ -194,9 +213,16 @@ class _Graph:
     def fuse(self, f, i) -> None:
         """View i of file f into every block (ahead of the files still to read: each view's
         fusion runs as soon as it can)."""
-        for b, span in enumerate(self.spans):
-            self.states[b] = self.client.submit(_fuse_part, self.states[b], f, i, span, self.snapshots, pure=False,
-                                                priority=10, **self._pin[b])
+        if self._shares[0] != f.key:
+            # (unpinned: the scheduler runs a share where its file is, so only the share moves)
+            self._shares = (f.key, {h: self.client.submit(_share, f, [self.spans[b] for b in blocks], pure=False,
+                                                          priority=10)
+                                    for h, blocks in self._groups.items()})
+        shares = self._shares[1]
+        for h, blocks in self._groups.items():
+            for b in blocks:
+                self.states[b] = self.client.submit(_fuse_part, self.states[b], shares[h], i, self.spans[b],
+                                                    self.snapshots, pure=False, priority=10, **self._pin[b])
 
     def block_states(self) -> list:
         """Each block's pieces as the last fusion left them."""
