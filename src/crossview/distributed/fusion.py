@@ -149,10 +149,14 @@ class _Graph:
     """The tasks of a distributed fusion: the files read on workers, a model per plane block
     kept on its home worker, and each view fused into every block.
 
-    At most ``ahead`` files are read beyond the last one fused (default: two per worker
+    At most ``ahead`` files are read beyond the last one fused (default: eight per worker
     thread), and a file's result is let go once its views are fused into every block: a
-    worker holds the scans it is reading and the curves of the few views in flight, however
-    long the campaign.
+    worker holds the scans it is reading (one per thread) and the curves of the views in
+    flight, however long the campaign. The slack is for the blocks' fusions, which come in
+    lumps (a tunnel scan's curves fall mostly in one block): with two files per thread a
+    worker sat idle waiting for reads while the other caught up with its blocks (the
+    40-station campaign on 2 workers, medians of 8 interleaved runs: 10.1 s, against 9.4 s
+    with eight, and 9.6 s with no bound).
     """
 
     def __init__(self, sources, planes, client, blocks, ahead: int | None = None, snapshots: bool = True,
@@ -166,7 +170,7 @@ class _Graph:
             blocks = 2 * threads
         self.spans = plane_blocks(len(self.planes), blocks)
         self.sources = list(sources)
-        self.ahead = 2 * threads if ahead is None else max(1, int(ahead))
+        self.ahead = 8 * threads if ahead is None else max(1, int(ahead))
         self.snapshots = snapshots  # (each block's pieces after every view, or only when asked)
         self.records = records
         homes = _homes(client, len(self.spans))
