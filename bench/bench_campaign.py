@@ -79,6 +79,10 @@ def _distributed(folder: str, workers: int) -> dict:
     planes = cv.parse_planes(Path(folder) / "planes.toml")
     with client_for(workers) as client:  # (the cluster crossview model --workers starts)
         client.run(_warm)  # (the workers' imports and kernels, not the run's)
+        # (and the client's: it builds the model from the blocks' pieces, and loading the
+        # model's kernels took 0.7 s of its CPU inside the timed run, on the workers' cores;
+        # the serial run's warm-up loads them before its clock starts too)
+        import crossview.model  # noqa: F401
         t = time.perf_counter()
         model = fuse_distributed(files, planes, client)
         dt = time.perf_counter() - t
