@@ -206,3 +206,22 @@ def test_cli_model_on_workers_writes_the_serial_database(scans, tmp_path):
     r = run("model", *map(str, scans), "--planes", PLANES, "-o", str(tmp_path / "x.db"), "--workers", "0")
     assert r.returncode != 0 and "--workers" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x.db").exists()
+
+
+def test_cli_model_on_workers_refuses_a_damaged_scan_in_one_line_and_leaves_no_model(scans, tmp_path):
+    """A damaged file among the scans is found on a worker, mid-run: the command fails with
+    one line naming it (no worker traceback before it), and the model it had begun is gone,
+    as the serial command (which reads every file first) leaves none."""
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(Path(scans[0]).read_bytes()[:3000])
+    out = tmp_path / "m.db"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    for workers in ("--workers", "2"), ():
+        r = subprocess.run([sys.executable, "-m", "crossview", "model", str(scans[0]), str(broken), str(scans[1]),
+                            "--planes", PLANES, "-o", str(out), "--quiet", *workers],
+                           capture_output=True, text=True, env=env, timeout=600)
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "broken.npz" in lines[0] and "not a readable crossview range image" in lines[0], \
+            r.stderr
+        assert sorted(q.name for q in tmp_path.iterdir()) == ["broken.npz"]

@@ -319,16 +319,38 @@ def _run_model_distributed(args, planes) -> int:
     records = []
     with client_for(args.workers, args.scheduler) as client:
         db = ModelDatabase.create(args.output, planes)
-        with db:
-            t = time.perf_counter()
-            for record, free_map, model in fused_views([str(Path(p).resolve()) for p in args.inputs], planes, client):
-                if not record["skipped"]:
-                    db.add_fused(record, free_map, model)
-                dt, t = time.perf_counter() - t, time.perf_counter()
-                records.append({"view": record["name"], "skipped": record["skipped"], "seconds": round(dt, 4),
-                                "completeness": model.completeness})
-                if not (args.quiet or args.json):
-                    print(f"{record['name']}: " + ("skipped (already in the model)" if record["skipped"] else
-                          f"{dt * 1e3:.0f} ms, completeness {100 * model.completeness:.1f}%"), file=sys.stderr)
+        try:
+            _fuse_into(db, args, planes, client, fused_views, records)
             info = db.info()
+        except BaseException:
+            # (the serial command reads every file before it creates the model, so a damaged
+            # scan leaves no file; here a file is first read on a worker, mid-run: the model
+            # begun is removed, not left looking like a result)
+            db.close()
+            _remove_model(Path(args.output))
+            raise
+        db.close()
     return _say_model(args, records, info)
+
+
+def _remove_model(p: Path) -> None:
+    for q in (p, p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm"), p.with_name(p.name + "-journal")):
+        try:
+            q.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
+def _fuse_into(db, args, planes, client, fused_views, records) -> None:
+    """Each view fused on the cluster written to ``db`` as ``add`` writes it; ``records`` gets
+    each view's line of the report."""
+    t = time.perf_counter()
+    for record, free_map, model in fused_views([str(Path(p).resolve()) for p in args.inputs], planes, client):
+        if not record["skipped"]:
+            db.add_fused(record, free_map, model)
+        dt, t = time.perf_counter() - t, time.perf_counter()
+        records.append({"view": record["name"], "skipped": record["skipped"], "seconds": round(dt, 4),
+                        "completeness": model.completeness})
+        if not (args.quiet or args.json):
+            print(f"{record['name']}: " + ("skipped (already in the model)" if record["skipped"] else
+                  f"{dt * 1e3:.0f} ms, completeness {100 * model.completeness:.1f}%"), file=sys.stderr)

@@ -4,6 +4,7 @@ scheduler."""
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 
 from ..errors import InputError
@@ -49,13 +50,17 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
     # its os.environ before each spawn, where they would stay: put back as they were.)
     before = {k: os.environ.get(k) for k in environ}
     try:
+        # Its processes' own logs stay quiet: what fails reaches the client as the task's
+        # exception (a damaged scan: one line naming the file), not as a worker's traceback
+        # on the command's stderr before it.
         # A local cluster here has no dashboard, so its workers do not sample their own stacks
         # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores),
         # and its processes check their event loops' health every second instead of every
         # 20 ms (an idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so).
         with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
                               "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}), \
-                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                             silence_logs=logging.CRITICAL) as cluster, \
                 Client(cluster) as client:
             _restore(before)
             yield client
