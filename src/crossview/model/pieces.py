@@ -157,7 +157,9 @@ def merge_curve(pieces: list, new: Piece, buffer: dict | None = None) -> tuple[l
     st = _stacked(open_or_closed, buffer)
     runs, index_of = merge_core(as_f64(new.pts), as_f64(new.w), as_f64(new.fp), as_f64(new.sig), st.pts, st.w, st.fp,
                                 st.sig, st.starts, st.closed, SAME_WAY, _MIN_RUN, _END_SLACK)
-    for k in np.unique(runs[runs[:, 0] == 1, 1]).tolist():
+    # (a curve has a few runs: a set of their pieces, not np.unique's sort of a masked copy,
+    # 6 us of the 70 a merge takes)
+    for k in sorted({k for is_ov, k, _, _ in runs.tolist() if is_ov == 1}):
         p = open_or_closed[k]
         a, b = st.starts[k], st.starts[k + 1]
         p.pts, p.w, p.sig = st.pts[a:b], st.w[a:b], st.sig[a:b]
