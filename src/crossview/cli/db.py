@@ -310,7 +310,6 @@ def _run_model_distributed(args, planes) -> int:
     process writes the database (each view as ``add`` writes it)."""
     from ..database import ModelDatabase
     from ..distributed.cluster import client_for
-    from ..distributed.fusion import fused_views
     from ..errors import InputError
 
     for path in args.inputs:
@@ -320,14 +319,18 @@ def _run_model_distributed(args, planes) -> int:
     with client_for(args.workers, args.scheduler) as client:
         db = ModelDatabase.create(args.output, planes)
         try:
-            _fuse_into(db, args, planes, client, fused_views, records)
+            _fuse_into(db, args, planes, client, records)
             info = db.info()
-        except BaseException:
+        except Exception:
             # (the serial command reads every file before it creates the model, so a damaged
             # scan leaves no file; here a file is first read on a worker, mid-run: the model
-            # begun is removed, not left looking like a result)
+            # begun is removed, not left looking like a result. An interrupt keeps the views
+            # written so far, each whole, as the serial command's does.)
             db.close()
             _remove_model(Path(args.output))
+            raise
+        except BaseException:
+            db.close()
             raise
         db.close()
     return _say_model(args, records, info)
@@ -341,9 +344,11 @@ def _remove_model(p: Path) -> None:
             pass
 
 
-def _fuse_into(db, args, planes, client, fused_views, records) -> None:
+def _fuse_into(db, args, planes, client, records) -> None:
     """Each view fused on the cluster written to ``db`` as ``add`` writes it; ``records`` gets
     each view's line of the report."""
+    from ..distributed.fusion import fused_views
+
     t = time.perf_counter()
     for record, free_map, model in fused_views([str(Path(p).resolve()) for p in args.inputs], planes, client):
         if not record["skipped"]:
