@@ -134,6 +134,8 @@ def test_the_local_cluster_of_a_command_fills_the_cores_without_helper_threads()
     cores = len(os.sched_getaffinity(0))
     with client_for(cores) as client:
         assert set(client.run(_worker_settings).values()) == {("1", False)}
+        # its scheduler hands out the reads as they come (the fusion bounds its read-ahead)
+        assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.WORKER_SATURATION) == float("inf")
     if cores > 1:
         with client_for(1) as client:
             assert set(client.run(_worker_settings).values()) == {(None, False)}

@@ -57,8 +57,14 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
         # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores),
         # and its processes check their event loops' health every second instead of every
         # 20 ms (an idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so).
+        # Its scheduler hands out the reads as they are submitted, not one at a time as each
+        # worker frees its thread (Dask's queuing of root tasks, there to keep workers from
+        # loading too much at once; the fusion's own read-ahead bound does that here): a worker
+        # no longer waits for the scheduler between two reads (the 40-station campaign on 2
+        # workers, medians of 8 interleaved runs 10.1 -> 9.8 s).
         with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
-                              "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}), \
+                              "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                              "distributed.scheduler.worker-saturation": float("inf")}), \
                 LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                              silence_logs=logging.CRITICAL) as cluster, \
                 Client(cluster) as client:
