@@ -156,7 +156,7 @@ class _Graph:
     lumps (a tunnel scan's curves fall mostly in one block): with two files per thread a
     worker sat idle waiting for reads while the other caught up with its blocks (the
     40-station campaign on 2 workers, medians of 8 interleaved runs: 10.1 s, against 9.4 s
-    with eight, and 9.6 s with no bound).
+    with eight; no bound at all, in 6 more: 9.6 s against 9.7 s with eight).
     """
 
     def __init__(self, sources, planes, client, blocks, ahead: int | None = None, snapshots: bool = True,
