@@ -327,21 +327,13 @@ def _run_model_distributed(args, planes) -> int:
             # begun is removed, not left looking like a result. An interrupt keeps the views
             # written so far, each whole, as the serial command's does.)
             db.close()
-            _remove_model(Path(args.output))
+            ModelDatabase.remove(args.output)
             raise
         except BaseException:
             db.close()
             raise
         db.close()
     return _say_model(args, records, info)
-
-
-def _remove_model(p: Path) -> None:
-    for q in (p, p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm"), p.with_name(p.name + "-journal")):
-        try:
-            q.unlink(missing_ok=True)
-        except OSError:
-            pass
 
 
 def _fuse_into(db, args, planes, client, records) -> None:

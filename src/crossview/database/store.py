@@ -146,16 +146,23 @@ class ModelDatabase:
                 conn.close()
             tmp.replace(p)  # the file appears whole or not at all
         except (OSError, sqlite3.Error) as exc:
-            for q in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm"),
-                      tmp.with_name(tmp.name + "-journal")):
-                try:
-                    q.unlink(missing_ok=True)
-                except OSError:
-                    pass
+            cls.remove(tmp)
             if isinstance(exc, OSError):
                 raise os_error(p, exc, "cannot create") from None
             raise FileFormatError(f"{p}: cannot create ({exc})") from None
         return cls.open(p)
+
+    @staticmethod
+    def remove(path) -> None:
+        """Remove a model file (closed) and SQLite's working files beside it (-wal, -shm,
+        -journal), as far as the file system lets: what cannot be removed stays, silently
+        (used where a failed write takes back what it began)."""
+        p = Path(path)
+        for q in (p, p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm"), p.with_name(p.name + "-journal")):
+            try:
+                q.unlink(missing_ok=True)
+            except OSError:
+                pass
 
     @classmethod
     def open(cls, path, readonly: bool = False) -> "ModelDatabase":

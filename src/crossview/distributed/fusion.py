@@ -94,18 +94,19 @@ def _new_model(planes):
     return CrossSectionModel(planes)
 
 
+def _on_spans(table, spans):
+    """The curves of ``table`` on the planes of the ``(start, stop)`` ranges ``spans``."""
+    keep = np.zeros(len(table.plane), bool)
+    for a, b in spans:
+        keep |= (table.plane >= a) & (table.plane < b)
+    return table.take(keep)
+
+
 def _share(prepared: list, spans) -> list:
     """A file's prepared views with only the curves on the planes of ``spans`` (the blocks
     one worker holds): what crosses the network to that worker, instead of every plane's
     curves (a tunnel scan's curves lie mostly in one block)."""
-    out = []
-    for p in prepared:
-        plane = p.table.plane
-        keep = np.zeros(len(plane), bool)
-        for a, b in spans:
-            keep |= (plane >= a) & (plane < b)
-        out.append(p._replace(table=p.table.take(keep)))
-    return out
+    return [p._replace(table=_on_spans(p.table, spans)) for p in prepared]
 
 
 def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
@@ -118,8 +119,7 @@ def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
 
     model = fused[0] if isinstance(fused, tuple) else fused
     p = prepared[i]
-    a, b = block
-    table = p.table.take((p.table.plane >= a) & (p.table.plane < b))
+    table = _on_spans(p.table, [block])
     observed = table_observations(table, model.planes, p.sensor, p.step, p.sigma_r)
     model.fuse_observed(p.name, p.units, observed, p.free, p.key, p.quick)
     return model, (_block_state(model, block) if snapshot else None)
@@ -127,9 +127,7 @@ def _fuse_part(fused, prepared: list, i: int, block, snapshot: bool = True):
 
 def _block_state(model, block) -> dict:
     """The pieces of a block's planes as arrays (the model's state, those planes only)."""
-    a, b = block
-    t = model.table()
-    t = t.take((t.plane >= a) & (t.plane < b))
+    t = _on_spans(model.table(), [block])
     return {"offsets": t.offsets, "plane": t.plane, "closed": t.closed, "ends": t.ends, "pts": t.points2d,
             "w": t.columns["weight"], "fp": t.columns["footprint"], "sig": t.columns["sigma"]}
 
