@@ -484,3 +484,81 @@ def observation_weights(q, sensor2d, ranges, offsets, has_ends, step, sigma_r, l
             if L > leap * max(fp[i], fp[j]):
                 leaps[c] += 1
     return fp, sig, w, leaps
+
+
+@njit(cache=True, nogil=True)
+def redundancy_candidates(P, sig, fp, off, closed, fresh):
+    """The open pieces worth testing for redundancy (tidy._redundancy_candidates), ascending.
+
+    ``P`` (N, 2), ``sig`` and ``fp`` (N,) the pieces' points, one piece after the other
+    (piece k is ``off[k]:off[k + 1]``), ``closed`` and ``fresh`` (K,) bool. A piece's reach is
+    3 sigma + 2 footprints (its largest); a candidate's threshold is its reach plus the
+    largest of the others' (pieces of two points or more); it must be open, changed or meeting
+    a changed piece's box within the threshold, and its first, middle and last points each
+    within the threshold of another piece's box.
+    """
+    n = closed.shape[0]
+    out = np.empty(n, np.int64)
+    if n < 2:
+        return out[:0]
+    box = np.full((n, 4), np.nan)
+    reach = np.zeros(n)
+    r = np.full(n, -np.inf)
+    for k in range(n):
+        a, b = off[k], off[k + 1]
+        if b <= a:
+            continue
+        x0, y0, x1, y1 = P[a, 0], P[a, 1], P[a, 0], P[a, 1]
+        s, f = sig[a], fp[a]
+        for g in range(a + 1, b):
+            x0 = min(x0, P[g, 0])
+            x1 = max(x1, P[g, 0])
+            y0 = min(y0, P[g, 1])
+            y1 = max(y1, P[g, 1])
+            s = max(s, sig[g])
+            f = max(f, fp[g])
+        box[k, 0], box[k, 1], box[k, 2], box[k, 3] = x0, y0, x1, y1
+        reach[k] = 3.0 * s + 2.0 * f
+        if b - a >= 2:
+            r[k] = reach[k]
+    m = 0
+    last = P.shape[0] - 1
+    for a in range(n):
+        size = off[a + 1] - off[a]
+        if closed[a] or size < 1:
+            continue
+        best = -np.inf
+        for b in range(n):
+            if b != a and r[b] > best:
+                best = r[b]
+        th = reach[a] + best
+        if not np.isfinite(th):
+            continue
+        # its first, middle and last points each within reach of another piece's box
+        covered = True
+        for j in range(3):
+            i = off[a] if j == 0 else (off[a] + size // 2 if j == 1 else off[a + 1] - 1)
+            i = min(max(i, 0), last)
+            x, y = P[i, 0], P[i, 1]
+            hit = False
+            for b in range(n):
+                if b != a and off[b + 1] - off[b] >= 2 and box[b, 0] - th <= x <= box[b, 2] + th \
+                        and box[b, 1] - th <= y <= box[b, 3] + th:
+                    hit = True
+                    break
+            if not hit:
+                covered = False
+                break
+        if not covered:
+            continue
+        ok = fresh[a]
+        if not ok:
+            for b in range(n):
+                if b != a and off[b + 1] - off[b] >= 2 and fresh[b] and box[b, 0] <= box[a, 2] + th \
+                        and box[b, 2] >= box[a, 0] - th and box[b, 1] <= box[a, 3] + th and box[b, 3] >= box[a, 1] - th:
+                    ok = True
+                    break
+        if ok:
+            out[m] = a
+            m += 1
+    return out[:m]

@@ -20,7 +20,7 @@ from numba import njit
 
 from ..errors import InputError
 from ..geometry.polyline import signed_area
-from ._kernels import any_far
+from ._kernels import any_far, redundancy_candidates
 from .pieces import SAME_WAY, Piece, concat_pieces, as_f64, merge_curve
 
 __all__ = ["close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
@@ -69,42 +69,15 @@ def _redundancy_candidates(pieces: list, new: list) -> np.ndarray:
     or lie near a piece that did, and whose two ends and middle each lie within reach of some
     other piece's box (a point farther than that from a piece's box is farther from each of
     its segments). The reach is the piece's own 3 sigma + 2 footprints plus the largest of
-    the others'."""
-    n = len(pieces)
-    if n < 2:
+    the others' (the kernel: :func:`~crossview.model._kernels.redundancy_candidates`)."""
+    if len(pieces) < 2:
         return np.zeros(0, np.int64)
-    sizes = np.array([len(q) for q in pieces])
-    ok = sizes >= 1
-    off = np.concatenate([[0], np.cumsum(sizes)])
-    P = np.concatenate([np.asarray(q.pts, np.float64) for q in pieces])
-    lo = off[:-1][ok]
-    box = np.full((n, 4), np.nan)
-    box[ok, :2] = np.minimum.reduceat(P, lo, axis=0)
-    box[ok, 2:] = np.maximum.reduceat(P, lo, axis=0)
-    reach = np.zeros(n)
-    reach[ok] = 3.0 * np.maximum.reduceat(np.concatenate([np.asarray(q.sig, np.float64) for q in pieces]), lo) \
-        + 2.0 * np.maximum.reduceat(np.concatenate([np.asarray(q.fp, np.float64) for q in pieces]), lo)
-    other = (sizes >= 2)[None, :] & ~np.eye(n, dtype=bool)  # other[a, b]: b may cover a
-    # the largest reach among a's others: the largest overall, or the second where a holds it
-    r = np.where(sizes >= 2, reach, -np.inf)
-    top = np.argsort(r)[::-1]
-    best = np.full(n, r[top[0]])
-    best[top[0]] = r[top[1]] if n > 1 else -np.inf
-    thresh = reach + best
-    # probes: each piece's first, middle and last point
-    probe = P[np.stack([off[:-1], off[:-1] + sizes // 2, off[1:] - 1], axis=1).clip(0, len(P) - 1)]  # (n, 3, 2)
-    d = thresh[:, None, None]
-    inside = ((probe[:, :, None, 0] >= box[None, None, :, 0] - d) & (probe[:, :, None, 0] <= box[None, None, :, 2] + d)
-              & (probe[:, :, None, 1] >= box[None, None, :, 1] - d) & (probe[:, :, None, 1] <= box[None, None, :, 3] + d)
-              & other[:, None, :])
-    near_cover = inside.any(axis=2).all(axis=1)
-    fresh = np.array(new, bool)
-    meets = ((box[None, :, 0] <= box[:, None, 2] + thresh[:, None]) & (box[None, :, 2] >= box[:, None, 0] - thresh[:, None])
-             & (box[None, :, 1] <= box[:, None, 3] + thresh[:, None]) & (box[None, :, 3] >= box[:, None, 1] - thresh[:, None])
-             & other & fresh[None, :])
-    closed = np.array([q.closed for q in pieces])
-    cand = ~closed & ok & near_cover & (fresh | meets.any(axis=1)) & np.isfinite(thresh)
-    return np.flatnonzero(cand)
+    off = np.zeros(len(pieces) + 1, np.int64)
+    np.cumsum([len(q) for q in pieces], out=off[1:])
+    return redundancy_candidates(as_f64(np.concatenate([q.pts for q in pieces], dtype=np.float64)),
+                                 as_f64(np.concatenate([q.sig for q in pieces], dtype=np.float64)),
+                                 as_f64(np.concatenate([q.fp for q in pieces], dtype=np.float64)), off,
+                                 np.array([q.closed for q in pieces], bool), np.array(new, bool))
 
 
 def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
@@ -215,17 +188,34 @@ def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
 def _tail_head_gaps(ends: list, scale: float):
     """(gaps, tols) (n, n): distance from piece a's tail to piece b's head and their join
     tolerance (:func:`_join_tol`); inf where a == b or either piece has no ends."""
-    n = len(ends)
-    E = np.full((n, 8), np.nan)
-    for a, e in enumerate(ends):
-        if e is not None:
-            E[a] = e
-    gaps = np.hypot(E[:, None, 4] - E[None, :, 0], E[:, None, 5] - E[None, :, 1])
-    tols = scale * (E[:, None, 6] + E[None, :, 2]) + 3 * np.hypot(np.minimum(E[:, None, 7], E[:, None, 6]),
-                                                                   np.minimum(E[None, :, 3], E[None, :, 2]))
-    gaps[np.arange(n), np.arange(n)] = np.inf
-    gaps[~np.isfinite(gaps)] = np.inf
-    return gaps, np.where(np.isfinite(tols), tols, -np.inf)
+    return _pair_gaps(np.array([_NO_ENDS if e is None else e for e in ends], np.float64).reshape(-1, 8),
+                      float(scale))
+
+
+_NO_ENDS = (np.nan,) * 8
+
+
+@njit(cache=True, nogil=True)
+def _pair_gaps(E, scale):
+    """_tail_head_gaps from the ends' rows (head x, y, fp, sig, tail x, y, fp, sig; NaN for a
+    piece without ends); np.hypot as the array version took it, to the bit."""
+    n = E.shape[0]
+    gaps = np.full((n, n), np.inf)
+    tols = np.full((n, n), -np.inf)
+    for a in range(n):
+        if np.isnan(E[a, 0]):
+            continue
+        for b in range(n):
+            if np.isnan(E[b, 0]):
+                continue
+            t = scale * (E[a, 6] + E[b, 2]) + 3 * np.hypot(min(E[a, 7], E[a, 6]), min(E[b, 3], E[b, 2]))
+            if np.isfinite(t):
+                tols[a, b] = t
+            if a != b:
+                g = np.hypot(E[a, 4] - E[b, 0], E[a, 5] - E[b, 1])
+                if np.isfinite(g):
+                    gaps[a, b] = g
+    return gaps, tols
 
 
 def _doubles_back(p: Piece, q: Piece, slack: float) -> bool:

@@ -1,0 +1,92 @@
+"""The fusion's compiled screens against their definitions written with arrays: the kernels
+must decide exactly as the rules say (docs/model.md), to the bit, on every kind of plane
+(closed and open pieces, fragments of one point, pieces without ends)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from crossview.model import tidy
+from crossview.model.pieces import Piece
+
+
+def _reference_candidates(pieces, fresh):
+    """The redundancy screen's definition over whole arrays."""
+    n = len(pieces)
+    sizes = np.array([len(q) for q in pieces])
+    ok = sizes >= 1
+    off = np.concatenate([[0], np.cumsum(sizes)])
+    P = np.concatenate([np.asarray(q.pts, np.float64) for q in pieces])
+    lo = off[:-1][ok]
+    box = np.full((n, 4), np.nan)
+    box[ok, :2] = np.minimum.reduceat(P, lo, axis=0)
+    box[ok, 2:] = np.maximum.reduceat(P, lo, axis=0)
+    reach = np.zeros(n)
+    reach[ok] = 3.0 * np.maximum.reduceat(np.concatenate([np.asarray(q.sig, np.float64) for q in pieces]), lo) \
+        + 2.0 * np.maximum.reduceat(np.concatenate([np.asarray(q.fp, np.float64) for q in pieces]), lo)
+    other = (sizes >= 2)[None, :] & ~np.eye(n, dtype=bool)
+    r = np.where(sizes >= 2, reach, -np.inf)
+    best = np.array([max([r[b] for b in range(n) if b != a], default=-np.inf) for a in range(n)])
+    thresh = reach + best
+    probe = P[np.stack([off[:-1], off[:-1] + sizes // 2, off[1:] - 1], axis=1).clip(0, len(P) - 1)]
+    d = thresh[:, None, None]
+    inside = ((probe[:, :, None, 0] >= box[None, None, :, 0] - d) & (probe[:, :, None, 0] <= box[None, None, :, 2] + d)
+              & (probe[:, :, None, 1] >= box[None, None, :, 1] - d) & (probe[:, :, None, 1] <= box[None, None, :, 3] + d)
+              & other[:, None, :])
+    near_cover = inside.any(axis=2).all(axis=1)
+    new = np.array(fresh, bool)
+    t = thresh[:, None]
+    meets = ((box[None, :, 0] <= box[:, None, 2] + t) & (box[None, :, 2] >= box[:, None, 0] - t)
+             & (box[None, :, 1] <= box[:, None, 3] + t) & (box[None, :, 3] >= box[:, None, 1] - t) & other & new[None, :])
+    closed = np.array([q.closed for q in pieces])
+    return np.flatnonzero(~closed & ok & near_cover & (new | meets.any(axis=1)) & np.isfinite(thresh))
+
+
+def _random_plane(rng):
+    pieces = []
+    for _ in range(int(rng.integers(2, 7))):
+        m = int(rng.choice([1, 2, 3, 5, 12]))
+        pts = rng.uniform(-5, 5, 2) + np.cumsum(rng.normal(0, 0.5, (m, 2)), axis=0)
+        dt = np.float32 if rng.random() < 0.5 else np.float64
+        pieces.append(Piece(pts.astype(dt), np.ones(m, dt), rng.uniform(0.01, 0.5, m).astype(np.float16),
+                            rng.uniform(0.01, 0.3, m).astype(np.float16), m >= 3 and rng.random() < 0.3))
+    return pieces, list(rng.random(len(pieces)) < 0.5)
+
+
+def test_the_redundancy_screen_picks_what_its_definition_picks():
+    rng = np.random.default_rng(7)
+    picked = 0
+    for _ in range(3000):
+        pieces, fresh = _random_plane(rng)
+        want = _reference_candidates(pieces, fresh)
+        assert np.array_equal(tidy._redundancy_candidates(pieces, fresh), want)
+        picked += len(want) > 0
+    assert 300 < picked < 2900  # (the planes drawn both pass and fail the screen)
+
+
+def test_the_redundancy_screen_of_fewer_than_two_pieces_is_empty():
+    p = Piece(np.zeros((3, 2)), np.ones(3), np.full(3, 0.1), np.full(3, 0.1))
+    assert len(tidy._redundancy_candidates([], [])) == 0
+    assert len(tidy._redundancy_candidates([p], [True])) == 0
+
+
+@pytest.mark.parametrize("scale", [2.0, 1.5])
+def test_the_tail_to_head_gaps_are_np_hypot_of_the_ends(scale):
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        ends = []
+        for _ in range(int(rng.integers(1, 7))):
+            v = rng.normal(0, 3, 8) * 10.0 ** rng.uniform(-3, 1, 8)
+            v[[2, 3, 6, 7]] = np.abs(v[[2, 3, 6, 7]])
+            ends.append(None if rng.random() < 0.2 else tidy._Ends(*v.tolist()))
+        gaps, tols = tidy._tail_head_gaps(ends, scale)
+        for a, e in enumerate(ends):
+            for b, f in enumerate(ends):
+                if e is None or f is None:
+                    assert gaps[a, b] == np.inf and tols[a, b] == -np.inf
+                    continue
+                assert gaps[a, b] == (np.inf if a == b else np.hypot(e.tx - f.hx, e.ty - f.hy))
+                assert tols[a, b] == scale * (e.tfp + f.hfp) + 3 * np.hypot(min(e.tsig, e.tfp), min(f.hsig, f.hfp))
+                # (the join rule's own tolerance, in scalar Python, to the last bit or so)
+                assert math.isclose(tols[a, b], tidy._join_tol(e, f, scale), rel_tol=1e-12)
