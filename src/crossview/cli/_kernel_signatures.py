@@ -20,6 +20,9 @@ SIGNATURES = {
     'crossview.model._kernels:polyline_length': [
         "(Array(float64, 2, 'C', True, aligned=True), bool)",
     ],
+    'crossview.model._kernels:redundancy_candidates': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True))",
+    ],
     'crossview.model.carving:_bin_nearest': [
         "(Array(float32, 1, 'C', True, aligned=True), Array(int32, 1, 'C', False, aligned=True), int64)",
     ],
@@ -31,6 +34,9 @@ SIGNATURES = {
     ],
     'crossview.model.tidy:_overshoot_kernel': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
+    ],
+    'crossview.model.tidy:_pair_gaps': [
+        "(Array(float64, 2, 'C', False, aligned=True), float64)",
     ],
     'crossview.rangeimage.readers.ply:_first_items': [
         "(Array(int64, 1, 'C', False, aligned=True), int64)",
