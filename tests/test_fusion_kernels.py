@@ -80,7 +80,7 @@ def test_the_tail_to_head_gaps_are_np_hypot_of_the_ends(scale):
             v = rng.normal(0, 3, 8) * 10.0 ** rng.uniform(-3, 1, 8)
             v[[2, 3, 6, 7]] = np.abs(v[[2, 3, 6, 7]])
             ends.append(None if rng.random() < 0.2 else tidy._Ends(*v.tolist()))
-        gaps, tols = tidy._tail_head_gaps(ends, scale)
+        gaps, tols = tidy._pair_gaps(tidy._ends_rows(ends), scale)
         for a, e in enumerate(ends):
             for b, f in enumerate(ends):
                 if e is None or f is None:
@@ -90,3 +90,31 @@ def test_the_tail_to_head_gaps_are_np_hypot_of_the_ends(scale):
                 assert tols[a, b] == scale * (e.tfp + f.hfp) + 3 * np.hypot(min(e.tsig, e.tfp), min(f.hsig, f.hfp))
                 # (the join rule's own tolerance, in scalar Python, to the last bit or so)
                 assert math.isclose(tols[a, b], tidy._join_tol(e, f, scale), rel_tol=1e-12)
+
+
+def test_the_join_screen_is_its_array_definition():
+    rng = np.random.default_rng(5)
+    tried = 0
+    for _ in range(2000):
+        n = int(rng.integers(1, 7))
+        ends = []
+        for _ in range(n):
+            v = rng.normal(0, 1.0, 8)
+            v[[2, 3, 6, 7]] = rng.uniform(0.05, 0.6, 4)
+            ends.append(None if rng.random() < 0.15 else tidy._Ends(*v.tolist()))
+        new = rng.random(n) < 0.6
+        sizes = rng.choice([2, 3, 9], n)
+        self_tol = np.array([tidy._join_tol(e, e) if e is not None else -np.inf for e in ends])
+        self_gap = np.array([math.hypot(e.tx - e.hx, e.ty - e.hy) if e is not None else np.inf for e in ends])
+        gaps, tols, own, todo = tidy._join_screen(tidy._ends_rows(ends), 2.0, new, sizes, self_tol, self_gap,
+                                                  tidy.SPUR)
+        want_gaps, want_tols = tidy._pair_gaps(tidy._ends_rows(ends), 2.0)
+        want_gaps[~new[:, None] & ~new[None, :]] = np.inf
+        assert np.array_equal(gaps, want_gaps) and np.array_equal(tols, want_tols)
+        for trim in (0, 1):
+            reach = (tidy.SPUR + 1) * self_tol if trim else self_tol
+            want_own = new & (sizes >= 3) & (self_gap <= reach)
+            want_todo = (sizes >= 3) & (want_own | (want_gaps <= (3 * want_tols if trim else want_tols)).any(axis=1))
+            assert np.array_equal(own[trim], want_own) and np.array_equal(todo[trim], want_todo)
+            tried += int(want_todo.any())
+    assert tried > 200  # (the screens drawn let some pieces through)

@@ -8,9 +8,6 @@ SIGNATURES = {
     'crossview.model._kernels:any_far': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), float64, float64, int64)",
     ],
-    'crossview.model._kernels:median': [
-        "(Array(float64, 1, 'C', True, aligned=True),)",
-    ],
     'crossview.model._kernels:merge_core': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), float64, int64, int64)",
     ],
@@ -32,11 +29,14 @@ SIGNATURES = {
     'crossview.model.pieces:_dp': [
         "(Array(float64, 2, 'C', True, aligned=True), float64, bool, int64)",
     ],
+    'crossview.model.pieces:_dp_kept': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), float64, bool, bool, int64)",
+    ],
+    'crossview.model.tidy:_join_screen': [
+        "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",
+    ],
     'crossview.model.tidy:_overshoot_kernel': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
-    ],
-    'crossview.model.tidy:_pair_gaps': [
-        "(Array(float64, 2, 'C', False, aligned=True), float64)",
     ],
     'crossview.rangeimage.readers.ply:_first_items': [
         "(Array(int64, 1, 'C', False, aligned=True), int64)",

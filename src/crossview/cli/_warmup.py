@@ -28,9 +28,10 @@ from pathlib import Path
 #: the work out evenly; the others count 0.4 s.
 _COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._kernels:merge_core": 6.0,
          "crossview.rbuffer._kernels:cull_beams": 3.0, "crossview.sections._pixels:find_active_cells": 1.9,
-         "crossview.model._kernels:any_far": 1.3, "crossview.model._kernels:median": 1.1,
+         "crossview.model._kernels:any_far": 1.3,
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,
-         "crossview.model._kernels:observation_weights": 0.6, "crossview.model.pieces:_dp": 0.6}
+         "crossview.model._kernels:observation_weights": 0.6, "crossview.model.pieces:_dp": 0.6,
+         "crossview.model.pieces:_dp_kept": 1.7}
 
 
 def _dispatcher(key: str):

@@ -431,11 +431,6 @@ def any_far(pts, P, starts, closed, thresh, same_way, min_way):
     return 2 * other > n
 
 
-@njit(cache=True)
-def median(a):
-    return np.median(a)
-
-
 @njit(cache=True, nogil=True)
 def observation_weights(q, sensor2d, ranges, offsets, has_ends, step, sigma_r, leap):
     """Footprint, position sigma and weight of each point of a view's new curves.

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ._kernels import median, merge_core, polyline_length
+from ._kernels import merge_core, polyline_length
 
 __all__ = ["Piece", "merge_curve"]
 
@@ -76,10 +76,10 @@ class Piece:
             return self  # untouched since it was last compacted
         sig = self.sig
         if not self.simplified and len(pts) > (8 if self.closed else 3 * _END_KEEP):
-            if tolerance is None:
-                tolerance = 0.25 * float(median(as_f64(sig)))
-            if tolerance > 0:
-                keep = _simplify(pts, tolerance, self.closed)
+            # (a tolerance of 0 or less keeps every vertex: the kernel says so with [-1])
+            keep = _dp_kept(as_f64(pts), as_f64(sig), 0.0 if tolerance is None else float(tolerance),
+                            tolerance is None, self.closed, _END_KEEP)
+            if keep[0] >= 0:
                 pts, w, fp, sig = pts[keep], w[keep], fp[keep], sig[keep]
         self.pts = np.ascontiguousarray(pts, np.float32)
         self.w = np.ascontiguousarray(w, np.float32)
@@ -291,10 +291,16 @@ def _connect(open_or_closed: list, new: Piece, runs, index_of) -> tuple[list, fl
 _END_KEEP = 4 * _END_SLACK
 
 
-def _simplify(pts: np.ndarray, tol: float, closed: bool) -> np.ndarray:
-    """Indices of a polyline's vertices kept by Douglas-Peucker at ``tol`` (an open one keeps
-    its first and last _END_KEEP points)."""
-    return np.flatnonzero(_dp(as_f64(pts), float(tol), closed, _END_KEEP))
+@njit(cache=True, nogil=True)
+def _dp_kept(pts, sig, tol, auto, closed, end_keep):
+    """compact's vertices kept (ascending indices): Douglas-Peucker at ``tol``, or (``auto``)
+    at a quarter of the median of ``sig``; [-1] when that tolerance is not positive (every
+    vertex kept)."""
+    if auto:
+        tol = 0.25 * np.median(sig)
+    if not tol > 0:
+        return np.full(1, -1, np.int64)
+    return np.flatnonzero(_dp(pts, tol, closed, end_keep))
 
 
 @njit(cache=True, nogil=True)

@@ -11,6 +11,7 @@ outside the loop and seen through by no view, spliced into it
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import NamedTuple
 
@@ -36,6 +37,8 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
     was judged then and is not judged again.
     """
     out = list(pieces)
+    if len(out) < 2 or all(q.closed for q in out):
+        return out  # (nothing open to be covered, or nothing to cover it)
     todo = list(_redundancy_candidates(out, _fresh_flags(out, fresh))[::-1])
     while todo:
         a = int(todo.pop())
@@ -44,8 +47,7 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
         others = [out[b] for b in use]
         reach = max(3.0 * float(q.sig.max()) + 2.0 * float(q.fp.max()) for q in others)
         thresh = 3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach
-        starts = np.zeros(len(others) + 1, np.int64)
-        np.cumsum([len(q) for q in others], out=starts[1:])
+        starts = np.array([0, *itertools.accumulate(len(q) for q in others)], np.int64)
         if not any_far(as_f64(p.pts), as_f64(np.concatenate([q.pts for q in others])), starts,
                        np.array([q.closed for q in others]), thresh, -2.0, 0):
             merged, grown = merge_curve([q.copy() for q in others], p)
@@ -72,8 +74,7 @@ def _redundancy_candidates(pieces: list, new: list) -> np.ndarray:
     the others' (the kernel: :func:`~crossview.model._kernels.redundancy_candidates`)."""
     if len(pieces) < 2:
         return np.zeros(0, np.int64)
-    off = np.zeros(len(pieces) + 1, np.int64)
-    np.cumsum([len(q) for q in pieces], out=off[1:])
+    off = np.array([0, *itertools.accumulate(len(q) for q in pieces)], np.int64)  # (np.cumsum of a list: 6 us more)
     return redundancy_candidates(as_f64(np.concatenate([q.pts for q in pieces], dtype=np.float64)),
                                  as_f64(np.concatenate([q.sig for q in pieces], dtype=np.float64)),
                                  as_f64(np.concatenate([q.fp for q in pieces], dtype=np.float64)), off,
@@ -102,19 +103,16 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
             if k is None or k[0] is not p:
                 k = known[id(p)] = (p, None if p.closed or len(p) < 2 else _end_values(p))
             ends.append(k[1])
-        gaps, tols = _tail_head_gaps(ends, tol_scale)
-        new = np.array(_fresh_flags(out, fresh), bool)
-        if not new.all():
-            gaps[~new[:, None] & ~new[None, :]] = np.inf  # both unchanged: judged before
-        sizes = np.array([len(p) for p in out])
         self_tol = np.array([_join_tol(e, e, tol_scale) if e is not None else -np.inf for e in ends])
         self_gap = np.array([math.hypot(e.tx - e.hx, e.ty - e.hy) if e is not None else np.inf for e in ends])
+        # each pass's pieces with something to try (todo): a chance to close on themselves
+        # (own), or heads near their tail; pairs of unchanged pieces were judged before
+        gaps, tols, owns, todos = _join_screen(_ends_rows(ends), float(tol_scale),
+                                               np.array(_fresh_flags(out, fresh), bool),
+                                               np.array([len(p) for p in out], np.int64), self_tol, self_gap, SPUR)
         for trim in (False, True):
-            reach = (SPUR + 1) * self_tol if trim else self_tol
-            own = new & (sizes >= 3) & (self_gap <= reach)
-            # the pieces with something to try: a chance to close on themselves, or heads near their tail
-            todo = np.flatnonzero((sizes >= 3) & (own | (gaps <= (3 * tols if trim else tols)).any(axis=1)))
-            for a in todo.tolist():
+            own = owns[int(trim)]
+            for a in np.flatnonzero(todos[int(trim)]).tolist():
                 p, e = out[a], ends[a]
                 tol, gap = float(self_tol[a]), float(self_gap[a])
                 if own[a] and p.length > 4 * tol:
@@ -185,20 +183,51 @@ def _may_join(pieces: list, known: dict, scale: float, fresh) -> bool:
     return False
 
 
-def _tail_head_gaps(ends: list, scale: float):
-    """(gaps, tols) (n, n): distance from piece a's tail to piece b's head and their join
-    tolerance (:func:`_join_tol`); inf where a == b or either piece has no ends."""
-    return _pair_gaps(np.array([_NO_ENDS if e is None else e for e in ends], np.float64).reshape(-1, 8),
-                      float(scale))
+def _ends_rows(ends: list) -> np.ndarray:
+    """(n, 8) float64: the :class:`_Ends` as rows, NaN for a piece without ends."""
+    return np.array([_NO_ENDS if e is None else e for e in ends], np.float64).reshape(-1, 8)
 
 
 _NO_ENDS = (np.nan,) * 8
 
 
 @njit(cache=True, nogil=True)
+def _join_screen(E, scale, new, sizes, self_tol, self_gap, spur):
+    """close_small_gaps' screen of one pass over a plane's pieces: (gaps, tols) as
+    :func:`_pair_gaps` makes them, a gap between two unchanged pieces inf (judged before);
+    and per pass (row 0: joins, row 1: trimmed overshoots) which pieces may close on
+    themselves (``own``) and which have anything to try (``todo``: ``own``, or a head within
+    the pass's reach of their tail); pieces of fewer than three points have neither."""
+    gaps, tols = _pair_gaps(E, scale)
+    n = E.shape[0]
+    for a in range(n):
+        if not new[a]:
+            for b in range(n):
+                if not new[b]:
+                    gaps[a, b] = np.inf
+    own = np.zeros((2, n), np.bool_)
+    todo = np.zeros((2, n), np.bool_)
+    for trim in range(2):
+        for a in range(n):
+            if sizes[a] < 3:
+                continue
+            reach = (spur + 1) * self_tol[a] if trim else self_tol[a]
+            own[trim, a] = new[a] and self_gap[a] <= reach
+            hit = own[trim, a]
+            for b in range(n):
+                if hit:
+                    break
+                hit = gaps[a, b] <= (3 * tols[a, b] if trim else tols[a, b])
+            todo[trim, a] = hit
+    return gaps, tols, own, todo
+
+
+@njit(cache=True, nogil=True)
 def _pair_gaps(E, scale):
-    """_tail_head_gaps from the ends' rows (head x, y, fp, sig, tail x, y, fp, sig; NaN for a
-    piece without ends); np.hypot as the array version took it, to the bit."""
+    """(gaps, tols) (n, n) from the pieces' end rows (:func:`_ends_rows`): the distance from
+    piece a's tail to piece b's head and their join tolerance (:func:`_join_tol`, with
+    np.hypot); gaps inf where a == b, and both gaps inf and tolerances -inf where either
+    piece has no ends."""
     n = E.shape[0]
     gaps = np.full((n, n), np.inf)
     tols = np.full((n, n), -np.inf)
