@@ -31,14 +31,15 @@ def _reference_candidates(pieces, fresh):
     thresh = reach + best
     probe = P[np.stack([off[:-1], off[:-1] + sizes // 2, off[1:] - 1], axis=1).clip(0, len(P) - 1)]
     d = thresh[:, None, None]
-    inside = ((probe[:, :, None, 0] >= box[None, None, :, 0] - d) & (probe[:, :, None, 0] <= box[None, None, :, 2] + d)
-              & (probe[:, :, None, 1] >= box[None, None, :, 1] - d) & (probe[:, :, None, 1] <= box[None, None, :, 3] + d)
+    x, y, bx = probe[:, :, None, 0], probe[:, :, None, 1], box[None, None]
+    inside = ((x >= bx[..., 0] - d) & (x <= bx[..., 2] + d) & (y >= bx[..., 1] - d) & (y <= bx[..., 3] + d)
               & other[:, None, :])
     near_cover = inside.any(axis=2).all(axis=1)
     new = np.array(fresh, bool)
     t = thresh[:, None]
     meets = ((box[None, :, 0] <= box[:, None, 2] + t) & (box[None, :, 2] >= box[:, None, 0] - t)
-             & (box[None, :, 1] <= box[:, None, 3] + t) & (box[None, :, 3] >= box[:, None, 1] - t) & other & new[None, :])
+             & (box[None, :, 1] <= box[:, None, 3] + t) & (box[None, :, 3] >= box[:, None, 1] - t)
+             & other & new[None, :])
     closed = np.array([q.closed for q in pieces])
     return np.flatnonzero(~closed & ok & near_cover & (new | meets.any(axis=1)) & np.isfinite(thresh))
 

@@ -232,12 +232,9 @@ def _pair_gaps(E, scale):
     gaps = np.full((n, n), np.inf)
     tols = np.full((n, n), -np.inf)
     for a in range(n):
-        if np.isnan(E[a, 0]):
-            continue
         for b in range(n):
-            if np.isnan(E[b, 0]):
-                continue
-            t = scale * (E[a, 6] + E[b, 2]) + 3 * np.hypot(min(E[a, 7], E[a, 6]), min(E[b, 3], E[b, 2]))
+            # (NaN anywhere, as in a row without ends, leaves the defaults: np.minimum keeps it)
+            t = scale * (E[a, 6] + E[b, 2]) + 3 * np.hypot(np.minimum(E[a, 7], E[a, 6]), np.minimum(E[b, 3], E[b, 2]))
             if np.isfinite(t):
                 tols[a, b] = t
             if a != b:
