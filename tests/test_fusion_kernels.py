@@ -119,3 +119,24 @@ def test_the_join_screen_is_its_array_definition():
             assert np.array_equal(own[trim], want_own) and np.array_equal(todo[trim], want_todo)
             tried += int(want_todo.any())
     assert tried > 200  # (the screens drawn let some pieces through)
+
+
+def test_a_stored_piece_keeps_the_vertices_douglas_peucker_keeps_at_a_quarter_of_its_median_sigma():
+    from crossview.model.pieces import _dp, _dp_kept, as_f64
+
+    rng = np.random.default_rng(3)
+    dropped = 0
+    for closed in (False, True):
+        for _ in range(50):
+            pts = as_f64(np.cumsum(rng.normal(0, 0.3, (int(rng.integers(30, 300)), 2)), axis=0))
+            sig = as_f64(rng.uniform(0.01, 0.2, len(pts)))
+            want = np.flatnonzero(_dp(pts, 0.25 * float(np.median(sig)), closed, 12))
+            got = _dp_kept(pts, sig, 0.0, True, closed, 12)
+            assert np.array_equal(got, want)
+            dropped += len(got) < len(pts)
+    assert dropped > 50  # (most of the walks drawn lose vertices)
+    # a tolerance that is not positive keeps every vertex (said as [-1])
+    assert _dp_kept(pts, as_f64(np.zeros(len(pts))), 0.0, True, False, 12).tolist() == [-1]
+    assert _dp_kept(pts, sig, -1.0, False, False, 12).tolist() == [-1]
+    # a given tolerance is used as it is
+    assert np.array_equal(_dp_kept(pts, sig, 0.05, False, True, 12), np.flatnonzero(_dp(pts, 0.05, True, 12)))
