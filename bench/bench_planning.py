@@ -1,21 +1,27 @@
 """Planned views against fixed schedules: views needed to cover the exact contours.
 
-Three concave scenes of crossview's own solids (an L-bracket with a blind pocket and a bore, a
-block with angled blind bores in its sides and a slot in its top, a cylinder with a deep
-slot), every concavity opening to the upper half-space, on a floor, seen by one spherical sensor (256 x 256, +-14 degrees) at 300 mm.
+Six concave scenes of crossview's own solids, every concavity opening to the upper
+half-space, seen by one spherical sensor (256 x 256, +-14 degrees) at 300 mm: an L-bracket
+with a blind pocket and a bore, a block with angled blind bores in its sides and a slot in
+its top, a cylinder with a deep slot (rings of up to 16 views reach the target on the
+third only), and three whose concavities open sideways, where a turntable's ring does
+reach it: a turret with five radial blind bores, a block with a deep slot in each side, a
+drum with three slots at 120 degrees.
 Coverage is the truth: the share of the exact slices' contours within 0.5 mm of the model's
 curves. Counted: views until 99.5% coverage (at most 16),
-- fixed: an evenly spaced ring of k views at elevation 10, 30, 50 or 70 degrees (the best
-  elevation and smallest k), and that ring plus a view from straight above;
+- fixed: an evenly spaced ring of k views at elevation 0, 15, 30, 50 or 70 degrees (the best
+  elevation and smallest k), all k taken, and a ring (at any of those elevations) plus a
+  view from straight above;
 - planned: the first view on the ring's start, then each next view the one
   ``cv.plan_views`` ranks first among 200 positions on the upper half of the sphere.
 Also reported: the planning time per view.
 
-    python3 bench/bench_planning.py
+    python3 bench/bench_planning.py [SCENE ...]     (default: all six; e.g. turret)
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -26,6 +32,7 @@ from crossview.planning import aimed_sensor
 
 DEVICE = cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0))
 RADIUS, TARGET, MAX_VIEWS = 300.0, 0.995, 16
+ELEVATIONS = (0, 15, 30, 50, 70)  # degrees: 0 is a turntable's level ring
 
 
 def scenes():
@@ -41,9 +48,29 @@ def scenes():
         cv.cylinder([0, 27, 35], [0.3, -1, 0], 12, 6), cv.cylinder([10, -27, 25], [-0.2, 1, -0.2], 12, 6),
         cv.box([0, 0, 45], [40, 10, 12])])  # a slot in the top
     slotted = cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 50, 25), cv.box([17, 0, 25], [20, 10, 40])])
+    turret = cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 50, 40)] + [
+        cv.cylinder((45 * _radial(az) + [0, 0, z]).tolist(), (-_radial(az)).tolist(), 21, 6)  # 16 mm deep
+        for az, z in zip([20, 95, 170, 235, 310], [12, 30, 20, 38, 26])])
+    side_slots = cv.difference([
+        cv.box([0, 0, 20], [80, 60, 40]),
+        cv.box([40, 8, 20], [28, 6, 24]), cv.box([-40, -12, 22], [28, 6, 24]),  # 14 deep, 6 wide
+        cv.box([15, 30, 18], [6, 28, 24]), cv.box([-20, -30, 22], [6, 28, 24])])
+    drum = cv.difference([cv.cylinder([0, 0, 0], [0, 0, 1], 45, 40)] + [
+        cv.box([40, 0, 22], [30, 7, 30]).rotated(_about_z(az)) for az in (10, 130, 250)])  # 25 deep, 7 wide
     # (planes between the faces: a plane on a horizontal face has no well-defined section)
     return [("L-bracket", bracket, (1.5, 64.5)), ("bored block", block, (1.5, 49.5)),
-            ("slotted cylinder", slotted, (1.5, 49.5))]
+            ("slotted cylinder", slotted, (1.5, 49.5)), ("turret", turret, (1.5, 48.5)),
+            ("side-slotted block", side_slots, (1.5, 38.5)), ("three-slot drum", drum, (1.5, 43.5))]
+
+
+def _radial(az):
+    a = np.radians(az)
+    return np.array([np.cos(a), np.sin(a), 0.0])
+
+
+def _about_z(az):
+    a = np.radians(az)
+    return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
 
 
 def coverage(model, solid, footprint=0.5):
@@ -60,18 +87,14 @@ def coverage(model, solid, footprint=0.5):
     return covered / total
 
 
-def views_to_cover(scene, planes, sensors):
-    model = cv.CrossSectionModel(planes)
-    for n, s in enumerate(sensors, 1):
-        model.update(scene.scan_sensor(s))
-        if coverage(model, scene.solid) >= TARGET:
-            return n
-    return None
+def _ring(centre, template, k, elevation):
+    return cv.ring_candidates(centre, RADIUS, k, template, elevation=elevation, phase=-90)
 
 
-def _ring_coverage(scene, planes, centre, template, k, elevation):
+def _schedule_coverage(scene, planes, sensors):
+    """True coverage after every view of a fixed schedule."""
     model = cv.CrossSectionModel(planes)
-    for s in cv.ring_candidates(centre, RADIUS, k, template, elevation=elevation, phase=-90):
+    for s in sensors:
         model.update(scene.scan_sensor(s))
     return coverage(model, scene.solid)
 
@@ -80,28 +103,32 @@ def main():
     print(f"views to cover {100 * TARGET:.1f}% of the exact contours (0.5 mm), 256 x 256 spherical sensor at "
           f"{RADIUS:.0f} mm")
     template = cv.Sensor("t", DEVICE, cv.Pose.identity())
+    wanted = sys.argv[1:]
     for name, solid, (z0, z1) in scenes():
+        if wanted and name not in wanted:
+            continue
         scene = cv.Scene([(name, solid)], [])
         planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
         lo, hi = solid.bounds
         centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
         best = None
-        for elev in (10, 30, 50, 70):
+        # a fixed schedule is taken whole: a ring of k views counts when all k together cover
+        # the target (the smallest such k over the elevations)
+        for elev in ELEVATIONS:
             for k in range(3, MAX_VIEWS + 1):
-                ring = cv.ring_candidates(centre, RADIUS, k, template, elevation=elev, phase=-90)
-                n = views_to_cover(scene, planes, ring)
-                if n == k:
-                    if best is None or k < best[0]:
-                        best = (k, elev)
+                if best is not None and k >= best[0]:
+                    break
+                if _schedule_coverage(scene, planes, _ring(centre, template, k, elev)) >= TARGET:
+                    best = (k, elev)
                     break
         top = None
-        if best is not None:
-            k, elev = best
-            for kk in range(2, k + 1):
-                ring = cv.ring_candidates(centre, RADIUS, kk, template, elevation=elev, phase=-90)
-                above = aimed_sensor(template, centre + [0, 0, RADIUS], centre, "above")
-                if views_to_cover(scene, planes, ring + [above]) == kk + 1:
-                    top = kk + 1
+        above = aimed_sensor(template, centre + [0, 0, RADIUS], centre, "above")
+        for elev in ELEVATIONS:  # the best ring plus one view from straight above
+            for kk in range(2, MAX_VIEWS):
+                if top is not None and kk + 1 >= top[0]:
+                    break
+                if _schedule_coverage(scene, planes, _ring(centre, template, kk, elev) + [above]) >= TARGET:
+                    top = (kk + 1, elev)
                     break
         # planned
         cands = cv.sphere_candidates(centre, RADIUS, 400, template, elevation=(0, 90))
@@ -122,8 +149,9 @@ def main():
             cands = [c for c in cands if c is not pick.sensor]
             sensor = pick.sensor
         fixed = "-" if best is None else f"{best[0]} (ring at {best[1]} deg)"
-        ring16 = max(_ring_coverage(scene, planes, centre, template, MAX_VIEWS, e) for e in (10, 30, 50, 70))
-        print(f"  {name:17s} fixed ring {fixed:20s} ring + above {top or '-'}   planned {planned or f'>{n}'}")
+        top = "-" if top is None else f"{top[0]} ({top[1]} deg)"
+        ring16 = max(_schedule_coverage(scene, planes, _ring(centre, template, MAX_VIEWS, e)) for e in ELEVATIONS)
+        print(f"  {name:17s} fixed ring {fixed:20s} ring + above {top:12s} planned {planned or f'>{n}'}")
         print(f"  {'':17s} true coverage: planned after {n} views {100 * coverage(model, solid):.2f}% (the model "
               f"claims {100 * model.completeness:.1f}%), best {MAX_VIEWS}-view ring {100 * ring16:.2f}%; planning "
               f"{np.median(t_plan) if t_plan else 0:.2f} s a view")

@@ -38,6 +38,12 @@ SIGNATURES = {
     'crossview.model.tidy:_overshoot_kernel': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
     ],
+    'crossview.planning.occlusion:_blocked': [
+        "(Array(float64, 2, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(int64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(uint16, 1, 'C', False, aligned=True), float64)",
+    ],
+    'crossview.planning.occlusion:_shell_hit': [
+        "(float64, float64, float64, float64, Array(float64, 2, 'C', False, aligned=True), Array(int64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(uint16, 1, 'C', False, aligned=True), float64)",
+    ],
     'crossview.rangeimage.readers.ply:_first_items': [
         "(Array(int64, 1, 'C', False, aligned=True), int64)",
     ],

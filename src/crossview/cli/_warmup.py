@@ -9,7 +9,7 @@ core (its own process and a helper process per further core); the command then h
 compiled or loads them from the cache. ``CROSSVIEW_WARMUP=0`` turns
 this off (the kernels then compile when first called, as numba does by default).
 
-``python -m crossview.cli._warmup --record`` runs the seed example (and the bunny's scans
+``python -m crossview.cli._warmup --record`` runs the seed example and a plan after it (and the bunny's scans
 where ../shared/data is present) and rewrites ``_kernel_signatures.py`` with the signatures
 the kernels were called with; tests/test_first_run.py checks that nothing the seed calls is
 missing from it.
@@ -33,7 +33,7 @@ _COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._kern
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,
          "crossview.model._kernels:observation_weights": 0.6, "crossview.model.pieces:_dp": 0.6,
          "crossview.model.pieces:_dp_kept": 1.5, "crossview.model._kernels:redundancy_candidates": 1.0,
-         "crossview.model.tidy:_join_screen": 0.7}
+         "crossview.model.tidy:_join_screen": 0.7, "crossview.planning.occlusion:_blocked": 0.6}
 
 
 def _dispatcher(key: str):
@@ -158,7 +158,8 @@ def called_signatures() -> dict:
 
 
 def _record() -> None:
-    """Run the seed (and the bunny where present) and write the kernels' signatures."""
+    """Run the seed, one plan after it (and the bunny where present) and write the kernels'
+    signatures."""
     from ..model import CrossSectionModel
     from ..scene import load_scene
     from ..sections import parse_planes
@@ -167,8 +168,14 @@ def _record() -> None:
     root = package.parents[1]
     scene = load_scene(root / "examples" / "seed.toml")
     model = CrossSectionModel(parse_planes("z:0.25:59.75:0.5"))
-    for v in scene.scan():
+    views = scene.scan()
+    for v in views:
         model.update(v)
+    from ..planning import plan_views, ring_candidates  # (its lines of sight: crossview plan, auto)
+
+    first = CrossSectionModel(model.planes)
+    first.update(views[0])  # (after one view there are gaps to plan for)
+    plan_views(first, ring_candidates([0, 0, 30], 300.0, 4, scene.sensors[0]))
     bunny = root.parent / "shared" / "data" / "stanford-bunny" / "bun.conf"
     if bunny.is_file():
         from ..rangeimage.readers import read_conf
