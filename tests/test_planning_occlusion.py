@@ -53,3 +53,30 @@ def test_the_skip_and_the_box_limit_what_is_tested(wall_map):
     assert blocked_by_skin(p, t, [wall_map], np.array([11.0, 0.0]), *BOX).tolist() == [False, True]
     assert not blocked_by_skin(p[:1], t[:1], [wall_map], np.zeros(1), BOX[0], np.array([100.0, 100, 8]))[0]
     assert blocked_by_skin(p, t, [], np.zeros(2), *BOX).tolist() == [False, False]
+
+
+def test_the_plan_survives_a_mesh_that_does_not_triangulate_and_a_skin_that_hides_all(seed_scene, monkeypatch):
+    """Bad geometry in the model's mesh costs the plan its mesh, with a warning, not its
+    answer; and a skin that hides every probe from every candidate falls back to the mesh
+    alone (a gap left is worth a view) instead of a plan of nothing."""
+    import crossview.planning.plan as plan
+
+    template = seed_scene.sensors[0]
+    model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 4.0, 56.0, 8.0))
+    model.update(seed_scene.scan_sensor(template))
+    ring = cv.ring_candidates([0, 0, 30], 300.0, 8, template, elevation=20)
+
+    def no_mesh(self, open=False):
+        raise cv.GeometryError("to_mesh: a cap of 5 contour points does not triangulate (test)")
+
+    monkeypatch.setattr(cv.CrossSectionModel, "to_mesh", no_mesh)
+    with pytest.warns(UserWarning, match="mesh is not used for occlusion.*does not triangulate"):
+        got = cv.plan_views(model, ring, n=3)
+    assert got[0].gain > 0 and len(got) == 3
+    monkeypatch.undo()
+    monkeypatch.setattr(plan, "blocked_by_skin", lambda p, *a: np.ones(len(p), bool))
+    hidden = cv.plan_views(model, ring, n=3)
+    monkeypatch.setattr(cv.CrossSectionModel, "free_space", property(lambda self: ()))
+    mesh_only = cv.plan_views(model, ring, n=3)
+    assert hidden[0].gain > 0
+    assert [(p.sensor.name, p.gain) for p in hidden] == [(p.sensor.name, p.gain) for p in mesh_only]

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import GeometryError, InputError
 from ..sensors import PinholeDevice, Sensor, SphericalDevice
 from .occlusion import blocked_by_skin
 
@@ -138,10 +139,15 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
     probes, owner, outward, lengths, skip = _probes(model)
     seen = np.zeros((len(cands), len(probes)), bool)
     if len(probes):
-        mesh = model.to_mesh(open=not model.complete) if hasattr(model.planes, "heights") else None
+        mesh = _occluder(model)
         pad = 0.05 * float(np.max(hi - lo))
-        seen[reach] = _visible([s for s, r in zip(cands, reach) if r], probes, outward, mesh,
-                               math.cos(math.radians(max_incidence)), model.free_space, skip, lo - pad, hi + pad)
+        reachable = [s for s, r in zip(cands, reach) if r]
+        cos_max = math.cos(math.radians(max_incidence))
+        seen[reach] = _visible(reachable, probes, outward, mesh, cos_max, model.free_space, skip, lo - pad, hi + pad)
+        if not seen.any() and model.free_space:
+            # the measured skin hides every probe from every candidate: rather than stop, plan
+            # as if it hid none (the skin test is a bound; a gap left is worth a try)
+            seen[reach] = _visible(reachable, probes, outward, mesh, cos_max)
     # a gap's share: the fraction of its probes seen; gain = length x share
     G = len(lengths)
     share = np.zeros((len(cands), G))
@@ -157,6 +163,19 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
         out.append(PlannedView(cands[i], float(max(gain[i], 0.0)), int((share[i] > 0).sum()), rank))
         left *= 1.0 - share[i]
     return out
+
+
+def _occluder(model):
+    """The model's mesh for the lines of sight (open while the model is incomplete), or None
+    where the family is not parallel or a cap does not triangulate (then the measured skin
+    alone blocks them)."""
+    if not hasattr(model.planes, "heights"):
+        return None
+    try:
+        return model.to_mesh(open=not model.complete)
+    except GeometryError as exc:
+        warnings.warn(f"plan_views: the model's mesh is not used for occlusion ({exc})", stacklevel=3)
+        return None
 
 
 #: Where the hidden contour of a gap is probed: angles along a half circle over the gap's
