@@ -13,10 +13,13 @@ curves. Counted: views until 99.5% coverage (at most 16),
   elevation and smallest k), all k taken, and a ring (at any of those elevations) plus a
   view from straight above;
 - planned: the first view on the ring's start, then each next view the one
-  ``cv.plan_views`` ranks first among 200 positions on the upper half of the sphere.
+  ``cv.plan_views`` ranks first among 200 positions on the upper half of the sphere and 24
+  on a level ring.
 Also reported: the planning time per view.
 
     python3 bench/bench_planning.py [SCENE ...]     (default: all six; e.g. turret)
+    python3 bench/bench_planning.py --oracle SCENE  (the plan's picks against the best views
+        of 60 scanned for real after each view: 30 the plan ranks highest, 30 at random)
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from crossview.planning import aimed_sensor
 DEVICE = cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0))
 RADIUS, TARGET, MAX_VIEWS = 300.0, 0.995, 16
 ELEVATIONS = (0, 15, 30, 50, 70)  # degrees: 0 is a turntable's level ring
+LEVEL_RING = 24  # level positions among the planner's candidates
 
 
 def scenes():
@@ -99,6 +103,46 @@ def _schedule_coverage(scene, planes, sensors):
     return coverage(model, scene.solid)
 
 
+def _candidates(centre, template):
+    # the upper half of the sphere, and a turntable's level ring (the fixed rings' best
+    # elevation is often 0, where the sphere's lattice has few positions)
+    return (cv.sphere_candidates(centre, RADIUS, 400, template, elevation=(0, 90))
+            + cv.ring_candidates(centre, RADIUS, LEVEL_RING, template, elevation=0, phase=7.5))
+
+
+def oracle(name, views=12, pool=30):
+    """Each planned view's true gain against the best of ``2 pool`` candidates scanned for real."""
+    solid, (z0, z1) = {n: (s, z) for n, s, z in scenes()}[name]
+    scene = cv.Scene([(name, solid)], [])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
+    lo, hi = solid.bounds
+    centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
+    template = cv.Sensor("t", DEVICE, cv.Pose.identity())
+    cands = _candidates(centre, template)
+    sensor = _ring(centre, template, 1, 0)[0]
+    model = cv.CrossSectionModel(planes)
+    rng = np.random.default_rng(0)
+    print(f"{name}: true coverage gained by the plan's pick and by the best of {2 * pool} scanned for real")
+    for n in range(views):
+        model.update(scene.scan_sensor(sensor))
+        cov = coverage(model, solid)
+        pick = cv.plan_views(model, cands, n=1, floor=float(lo[2]))[0].sensor
+        solo = {s.name: cv.plan_views(model, [s])[0].gain for s in cands}
+        tried = {s.name: s for s in sorted(cands, key=lambda s: -solo[s.name])[:pool]}
+        tried.update({s.name: s for s in rng.choice(cands, pool, replace=False)})
+        tried[pick.name] = pick
+        state = model.state()
+        gained = {}
+        for key, s in tried.items():
+            m = cv.CrossSectionModel.from_state(planes, state)
+            m.update(scene.scan_sensor(s))
+            gained[key] = coverage(m, solid) - cov
+        print(f"  after view {n + 1} ({100 * cov:.2f}%): pick +{100 * gained[pick.name]:.2f}, best "
+              f"+{100 * max(gained.values()):.2f}, median +{100 * np.median(list(gained.values())):.2f} points")
+        cands = [c for c in cands if c is not pick]
+        sensor = pick
+
+
 def main():
     print(f"views to cover {100 * TARGET:.1f}% of the exact contours (0.5 mm), 256 x 256 spherical sensor at "
           f"{RADIUS:.0f} mm")
@@ -131,7 +175,7 @@ def main():
                     top = (kk + 1, elev)
                     break
         # planned
-        cands = cv.sphere_candidates(centre, RADIUS, 400, template, elevation=(0, 90))
+        cands = _candidates(centre, template)
         first = cv.ring_candidates(centre, RADIUS, 1, template, elevation=(best[1] if best else 30), phase=-90)[0]
         model = cv.CrossSectionModel(planes)
         sensor, n, t_plan, planned = first, 0, [], None
@@ -158,4 +202,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--oracle"]:
+        oracle(" ".join(sys.argv[2:]))
+    else:
+        main()
