@@ -137,8 +137,11 @@ def oracle(name, views=12, pool=30):
             m = cv.CrossSectionModel.from_state(planes, state)
             m.update(scene.scan_sensor(s))
             gained[key] = coverage(m, solid) - cov
+        keys = list(gained)
+        rho = np.corrcoef([solo[k] for k in keys], [gained[k] for k in keys])[0, 1]
         print(f"  after view {n + 1} ({100 * cov:.2f}%): pick +{100 * gained[pick.name]:.2f}, best "
-              f"+{100 * max(gained.values()):.2f}, median +{100 * np.median(list(gained.values())):.2f} points")
+              f"+{100 * max(gained.values()):.2f}, median +{100 * np.median(list(gained.values())):.2f} points; "
+              f"expected against true gains: correlation {rho:.2f}")
         cands = [c for c in cands if c is not pick]
         sensor = pick
 
