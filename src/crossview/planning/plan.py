@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import GeometryError, InputError
 from ..sensors import PinholeDevice, Sensor, SphericalDevice
 from .occlusion import blocked_by_skin
+from .probes import gap_probes
 
 __all__ = ["PlannedView", "plan_views"]
 
@@ -98,13 +99,12 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
 
     Notes
     -----
-    The contour a gap hides is taken as the half circle over its chord on the side away from
-    the material (a curve keeps the material on its left seen from its plane's +normal, so
-    for a gap from tail to head along t on a plane of normal m that side is ``t x m``),
-    probed at five points, each facing away from the circle's centre. A probe counts for a
-    candidate when it lies in the candidate's field and range, faces it within
-    ``max_incidence``, and the line of sight meets no part of the measured surface (the
-    model's open mesh, one batch of Embree rays) before it. The true scene is never consulted.
+    Each gap's hidden contour is probed at five points (:func:`~crossview.planning.probes.gap_probes`:
+    inside a concavity's mouth, or along the curve a far side's ends point along). A probe
+    counts for a candidate when it lies in the candidate's field and range, faces it within
+    ``max_incidence``, and the line of sight meets neither the model's open mesh (one batch of
+    Embree rays) nor the skin any view measured (:mod:`crossview.planning.occlusion`). The
+    true scene is never consulted.
 
     Examples
     --------
@@ -136,7 +136,7 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
         reach &= np.linalg.norm(outside, axis=1) >= standoff
     if floor is not None:
         reach &= pos[:, 2] >= float(floor)
-    probes, owner, outward, lengths, skip = _probes(model)
+    probes, owner, outward, lengths, skip = gap_probes(model)
     seen = np.zeros((len(cands), len(probes)), bool)
     if len(probes):
         mesh = _occluder(model)
@@ -176,114 +176,6 @@ def _occluder(model):
     except GeometryError as exc:
         warnings.warn(f"plan_views: the model's mesh is not used for occlusion ({exc})", stacklevel=3)
         return None
-
-
-#: Where the hidden contour of a gap is probed: angles along a half circle over the gap's
-#: chord, bulging outward (degrees from the head end; the ends themselves were seen).
-_ARC = np.radians([150.0, 120.0, 90.0, 60.0, 30.0])
-
-
-def _probes(model):
-    """(P, 3) probe points, (P,) their gap, (P, 3) the surface's outward unit normal there,
-    (G,) gap lengths, and how near a probe its line of sight is not tested for skin.
-
-    A far side's hidden contour is taken as the half circle over its chord on the outward
-    side (the seed's cone behind its jump edges); each probe faces away from the circle's
-    centre, so that one view sees about half of a round hidden surface. A mouth's (a gap whose
-    outer side a view saw empty: a bore, a pocket, a slot) runs inward, into the unseen space
-    behind it (:meth:`CrossSectionModel.gap_depths`), at most twice its chord deep: a probe
-    on each wall, facing across, and three on the floor, facing out of the mouth."""
-    gaps = model.gaps()
-    mouth, depth = model.gap_depths() if gaps else (np.zeros(0, bool), np.zeros(0))
-    tangents = _end_tangents(model, gaps)
-    pts, owner, normals, lengths, chords = [], [], [], [], []
-    for g_i, g in enumerate(gaps):
-        m = np.asarray(model.planes[g.plane].normal, float)
-        a, b = np.asarray(g.start, float), np.asarray(g.end, float)
-        t = b - a
-        L = float(np.linalg.norm(t))
-        o = np.cross(t, m)
-        lengths.append(g.length)
-        if not (L > 0 and np.linalg.norm(o) > 0):
-            continue
-        t, o = t / L, o / np.linalg.norm(o)
-        mid = 0.5 * (a + b)
-        chords.extend([0.25 * L] * 5)
-        if mouth[g_i]:
-            D = min(max(float(depth[g_i]), 0.25 * L), 2.0 * L)
-            for p, nrm in ((a - 0.5 * D * o, t), (b - 0.5 * D * o, -t), (mid - D * o - 0.25 * L * t, o),
-                           (mid - D * o, o), (mid - D * o + 0.25 * L * t, o)):
-                pts.append(p)
-                owner.append(g_i)
-                normals.append(nrm)
-            continue
-        dt, dh = tangents.get(g_i, (None, None))
-        if dt is None:
-            for th in _ARC:
-                nrm = math.cos(th) * t + math.sin(th) * o
-                pts.append(mid + 0.5 * L * nrm)
-                owner.append(g_i)
-                normals.append(nrm)
-            continue
-        for u in _HERMITE:
-            # the cubic Hermite curve that leaves the tail along its piece and reaches the head
-            # along its own: a far side bulges out behind a silhouette, a corner turns inward
-            h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-            d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
-            at = h00 * a + h10 * L * dt + h01 * b + h11 * L * dh
-            vel = d00 * a + d10 * L * dt + d01 * b + d11 * L * dh
-            nrm = np.cross(vel, m)
-            nn = np.linalg.norm(nrm)
-            pts.append(at)
-            owner.append(g_i)
-            normals.append(nrm / nn if nn > 0 else o)
-    skip = np.array(chords, float)
-    if not pts:
-        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip
-    return np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float), skip
-
-
-#: Where a far side's hidden contour is probed along its Hermite curve (0 = tail, 1 = head).
-_HERMITE = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
-
-
-def _end_tangents(model, gaps) -> dict:
-    """{gap: (unit direction leaving its tail, unit direction arriving at its head)}, 3-D,
-    from the last and first quarter chord of the pieces that end and start it."""
-    out = {}
-    by_plane = {}
-    for g_i, g in enumerate(gaps):
-        by_plane.setdefault(g.plane, []).append(g_i)
-    for k, members in by_plane.items():
-        curves = [c for c in model[k] if not c.closed and len(c.points2d) > 1]
-        if not curves:
-            continue
-        tails = model.planes.to_3d(np.full(len(curves), k), np.array([c.points2d[-1] for c in curves], float))
-        heads = model.planes.to_3d(np.full(len(curves), k), np.array([c.points2d[0] for c in curves], float))
-        for g_i in members:
-            g = gaps[g_i]
-            i = int(np.argmin(np.linalg.norm(tails - g.start, axis=1)))
-            j = int(np.argmin(np.linalg.norm(heads - g.end, axis=1)))
-            reach = max(0.25 * g.length, 1e-9)
-            dt = _direction(model.planes, k, curves[i].points2d[::-1], reach)
-            dh = _direction(model.planes, k, curves[j].points2d, reach)
-            if dt is not None and dh is not None:
-                out[g_i] = (-dt, dh)
-    return out
-
-
-def _direction(planes, k, pts2d, reach):
-    """3-D unit vector from the first point of ``pts2d`` to the first one at least ``reach``
-    along the polyline from it (or its last), None for a polyline of no length."""
-    p = np.asarray(pts2d, float)
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    if not arc[-1] > 0:
-        return None
-    j = min(int(np.searchsorted(arc, reach)), len(p) - 1)
-    ab = planes.to_3d(np.full(2, k), p[[0, j]])
-    d = ab[1] - ab[0]
-    n = np.linalg.norm(d)
-    return d / n if n > 0 else None
 
 
 def _visible(sensors, probes, normals, mesh, cos_max, maps=(), skip=None, box_lo=None, box_hi=None) -> np.ndarray:

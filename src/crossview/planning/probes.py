@@ -1,0 +1,144 @@
+"""Where the contour a gap hides is looked for: probe points, each facing where it can be seen from.
+
+A gap of the model (a tail to the head that follows it on its plane) hides some contour. The
+planner cannot know it, only bound where it may run: behind a silhouette, along the curve
+the gap's ends point along; inside a concavity whose mouth a view saw empty, on its walls and
+floor (docs/planning.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["gap_probes"]
+
+
+#: Where the hidden contour of a gap is probed: angles along a half circle over the gap's
+#: chord, bulging outward (degrees from the head end; the ends themselves were seen).
+_ARC = np.radians([150.0, 120.0, 90.0, 60.0, 30.0])
+
+
+def gap_probes(model):
+    """Five probes on the contour each gap of ``model`` may hide.
+
+    Returns
+    -------
+    points : (P, 3) float64, model units
+    owner : (P,) int
+        Each probe's gap, in the order of :meth:`CrossSectionModel.gaps`.
+    normals : (P, 3) float64
+        The hidden surface's outward unit normal at each probe (a view must face it).
+    lengths : (G,) float64, model units
+        Each gap's chord.
+    skip : (P,) float64, model units
+        How near its probe a line of sight is not tested for measured skin (a quarter chord).
+
+    Notes
+    -----
+    - A *mouth* (a gap whose outer side a view saw empty: a bore, a pocket, a slot) hides
+      contour inside the concavity, as deep as the unseen space behind it goes
+      (:meth:`CrossSectionModel.gap_depths`), at most twice its chord: one probe on each wall
+      at half that depth, facing across, three on the floor, facing out of the mouth.
+    - Any other gap hides the contour that leaves its tail along the tail's piece and reaches
+      its head along the head's: five probes on that cubic Hermite curve (each end's direction
+      from the last quarter chord of its piece; tangents as long as the chord), facing the
+      curve's outer side. A far side bulges out behind its silhouette; a gap from a slot's
+      floor to its wall turns the corner between them.
+    - A gap whose pieces give no direction: the half circle over its chord on the outer side,
+      each probe facing away from its centre.
+    - Curves keep the material on their left seen from their plane's +normal m, so the outer
+      side of a stretch along t is ``t x m``.
+    """
+    gaps = model.gaps()
+    mouth, depth = model.gap_depths() if gaps else (np.zeros(0, bool), np.zeros(0))
+    tangents = _end_tangents(model, gaps)
+    pts, owner, normals, lengths, chords = [], [], [], [], []
+    for g_i, g in enumerate(gaps):
+        m = np.asarray(model.planes[g.plane].normal, float)
+        a, b = np.asarray(g.start, float), np.asarray(g.end, float)
+        t = b - a
+        L = float(np.linalg.norm(t))
+        o = np.cross(t, m)
+        lengths.append(g.length)
+        if not (L > 0 and np.linalg.norm(o) > 0):
+            continue
+        t, o = t / L, o / np.linalg.norm(o)
+        mid = 0.5 * (a + b)
+        chords.extend([0.25 * L] * 5)
+        if mouth[g_i]:
+            D = min(max(float(depth[g_i]), 0.25 * L), 2.0 * L)
+            for p, nrm in ((a - 0.5 * D * o, t), (b - 0.5 * D * o, -t), (mid - D * o - 0.25 * L * t, o),
+                           (mid - D * o, o), (mid - D * o + 0.25 * L * t, o)):
+                pts.append(p)
+                owner.append(g_i)
+                normals.append(nrm)
+            continue
+        dt, dh = tangents.get(g_i, (None, None))
+        if dt is None:
+            for th in _ARC:
+                nrm = math.cos(th) * t + math.sin(th) * o
+                pts.append(mid + 0.5 * L * nrm)
+                owner.append(g_i)
+                normals.append(nrm)
+            continue
+        for u in _HERMITE:
+            # the cubic Hermite curve that leaves the tail along its piece and reaches the head
+            # along its own: a far side bulges out behind a silhouette, a corner turns inward
+            h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+            d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
+            at = h00 * a + h10 * L * dt + h01 * b + h11 * L * dh
+            vel = d00 * a + d10 * L * dt + d01 * b + d11 * L * dh
+            nrm = np.cross(vel, m)
+            nn = np.linalg.norm(nrm)
+            pts.append(at)
+            owner.append(g_i)
+            normals.append(nrm / nn if nn > 0 else o)
+    skip = np.array(chords, float)
+    if not pts:
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip
+    return np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float), skip
+
+
+#: Where a far side's hidden contour is probed along its Hermite curve (0 = tail, 1 = head).
+_HERMITE = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
+
+
+def _end_tangents(model, gaps) -> dict:
+    """{gap: (unit direction leaving its tail, unit direction arriving at its head)}, 3-D,
+    from the last and first quarter chord of the pieces that end and start it."""
+    out = {}
+    by_plane = {}
+    for g_i, g in enumerate(gaps):
+        by_plane.setdefault(g.plane, []).append(g_i)
+    for k, members in by_plane.items():
+        curves = [c for c in model[k] if not c.closed and len(c.points2d) > 1]
+        if not curves:
+            continue
+        tails = model.planes.to_3d(np.full(len(curves), k), np.array([c.points2d[-1] for c in curves], float))
+        heads = model.planes.to_3d(np.full(len(curves), k), np.array([c.points2d[0] for c in curves], float))
+        for g_i in members:
+            g = gaps[g_i]
+            i = int(np.argmin(np.linalg.norm(tails - g.start, axis=1)))
+            j = int(np.argmin(np.linalg.norm(heads - g.end, axis=1)))
+            reach = max(0.25 * g.length, 1e-9)
+            dt = _direction(model.planes, k, curves[i].points2d[::-1], reach)
+            dh = _direction(model.planes, k, curves[j].points2d, reach)
+            if dt is not None and dh is not None:
+                out[g_i] = (-dt, dh)
+    return out
+
+
+def _direction(planes, k, pts2d, reach):
+    """3-D unit vector from the first point of ``pts2d`` to the first one at least ``reach``
+    along the polyline from it (or its last), None for a polyline of no length."""
+    p = np.asarray(pts2d, float)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+    if not arc[-1] > 0:
+        return None
+    j = min(int(np.searchsorted(arc, reach)), len(p) - 1)
+    ab = planes.to_3d(np.full(2, k), p[[0, j]])
+    d = ab[1] - ab[0]
+    n = np.linalg.norm(d)
+    return d / n if n > 0 else None

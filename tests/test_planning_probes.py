@@ -1,0 +1,65 @@
+"""Where the planner looks for the contour a gap hides: behind a silhouette, along the curve
+its ends point along; inside a concavity's mouth, on its walls and floor."""
+
+import numpy as np
+
+import crossview as cv
+from crossview.planning.probes import gap_probes
+
+TEMPLATE = cv.Sensor("t", cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0)), cv.Pose.identity())
+
+
+def _view(scene, az, elevation=0.0, centre=(0, 0, 10)):
+    return scene.scan_sensor(cv.ring_candidates(list(centre), 300.0, 1, TEMPLATE, elevation=elevation, phase=az)[0])
+
+
+def test_a_far_side_is_probed_behind_the_silhouette_facing_away():
+    # a cylinder (radius 20, axis z) seen once from -y: its back, y > 0, is the gap
+    scene = cv.Scene([("c", cv.cylinder([0, 0, 0], [0, 0, 1], 20, 20))], [])
+    model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0))
+    model.update(_view(scene, -90.0))
+    (gap,) = model.gaps(0)
+    pts, owner, normals, lengths, skip = gap_probes(model)
+    assert pts.shape == (5, 3) and (owner == 0).all() and lengths[0] == gap.length
+    assert np.all(pts[:, 1] > 0)  # behind the silhouette, seen from -y
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) < 20.5)  # (a Hermite curve: no further out than the part)
+    assert normals[2, 1] > 0.99  # the middle one faces straight away from the view
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0) and np.allclose(skip, 0.25 * gap.length)
+
+
+def _slotted_model():
+    # a slot 12 wide and 20 deep in a box's -y side (floor at y = -0.5), looked into from 35
+    # degrees either side of its axis: its walls seen down to about y = -4, its floor not
+    solid = cv.difference([cv.box([0, 0, 10], [60, 40, 20]), cv.box([0, -10.5, 10], [12, 20, 30])])
+    scene = cv.Scene([("slotted", solid)], [])
+    model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0))
+    for az in (-55.0, -125.0, 35.0, 145.0):
+        model.update(_view(scene, az, elevation=20.0))
+    return model
+
+
+def test_a_gap_deep_in_a_slot_turns_toward_its_floor():
+    model = _slotted_model()
+    (gap,) = model.gaps(0)
+    assert abs(gap.start[0] + 6) < 0.1 and abs(gap.end[0] - 6) < 0.1 and -5 < gap.start[1] < -3  # wall to wall
+    pts, owner, normals, lengths, skip = gap_probes(model)
+    # between the walls, deeper than the gap's ends, not through the floor
+    assert np.all(np.abs(pts[:, 0]) < 6) and np.all(pts[:, 1] > gap.start[1]) and np.all(pts[:, 1] < -0.5)
+    assert np.all(normals[:, 1] < -0.7) and normals[2, 1] < -0.99  # facing out of the slot, the middle straight out
+
+
+def test_a_mouth_is_probed_on_its_walls_and_floor(monkeypatch):
+    model = _slotted_model()
+    (gap,) = model.gaps(0)
+    a, b, L = gap.start[:2], gap.end[:2], gap.length
+    for depth, want in ((3.4, 3.4), (50.0, 2 * L), (0.1, 0.25 * L)):  # (at most two chords, at least a quarter)
+        monkeypatch.setattr(cv.CrossSectionModel, "gap_depths", lambda self, plane=None, d=depth: (
+            np.array([True]), np.array([d])))
+        pts, owner, normals, lengths, skip = gap_probes(model)
+        inward = np.array([0.0, 1.0])  # (the gap runs along +x, the material on its left: +y)
+        assert np.allclose(pts[0, :2], a + 0.5 * want * inward, atol=1e-6)  # the tail's wall, facing the head
+        assert np.allclose(pts[1, :2], b + 0.5 * want * inward, atol=1e-6)
+        assert np.allclose(normals[0, :2], [1, 0], atol=1e-3) and np.allclose(normals[1, :2], [-1, 0], atol=1e-3)
+        floor = 0.5 * (a + b) + want * inward
+        assert np.allclose(pts[2:, :2], floor + np.outer([-0.25, 0, 0.25], b - a), atol=1e-6)
+        assert np.allclose(normals[2:, :2], [0, -1], atol=1e-3)  # out of the mouth
