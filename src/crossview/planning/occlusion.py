@@ -87,9 +87,13 @@ def _blocked(P, T, skip, lo, hi, meta, shapes, offsets, q, shell_bins):
     n = P.shape[0]
     out = np.zeros(n, np.bool_)
     # the sampling step: half the thinnest shell any map gives at the nearest range it holds
+    # (at least a 4096th of the box's diagonal: a view with a return at range 0 must not
+    # make the walk endless)
     step = np.inf
     for m in range(meta.shape[0]):
-        step = min(step, 0.5 * shell_bins * min(meta[m, 14], meta[m, 15]) * max(meta[m, 16], 1e-9))
+        step = min(step, 0.5 * shell_bins * min(meta[m, 14], meta[m, 15]) * meta[m, 16])
+    diag = np.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
+    step = max(step, diag / 4096.0, 1e-12)
     for i in range(n):
         dx, dy, dz = T[i, 0] - P[i, 0], T[i, 1] - P[i, 1], T[i, 2] - P[i, 2]
         L = np.sqrt(dx * dx + dy * dy + dz * dz)
