@@ -120,8 +120,10 @@ def _end_tangents(model, gaps) -> dict:
         heads = model.planes.to_3d(np.full(len(curves), k), np.array([c.points2d[0] for c in curves], float))
         for g_i in members:
             g = gaps[g_i]
-            i = int(np.argmin(np.linalg.norm(tails - g.start, axis=1)))
-            j = int(np.argmin(np.linalg.norm(heads - g.end, axis=1)))
+            di, dj = np.linalg.norm(tails - g.start, axis=1), np.linalg.norm(heads - g.end, axis=1)
+            i, j = int(np.argmin(di)), int(np.argmin(dj))
+            if max(di[i], dj[j]) > 1e-9 * (1.0 + float(np.abs(g.start).max())):
+                continue  # (an end on a one-point piece: no direction to take)
             reach = max(0.25 * g.length, 1e-9)
             dt = _direction(model.planes, k, curves[i].points2d[::-1], reach)
             dh = _direction(model.planes, k, curves[j].points2d, reach)
