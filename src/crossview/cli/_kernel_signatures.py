@@ -56,12 +56,6 @@ SIGNATURES = {
     'crossview.rbuffer._kernels:record_hits': [
         "(Array(int64, 1, 'C', False, aligned=True), Array(int32, 1, 'C', False, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int16, 1, 'C', False, aligned=True), float64, Array(float32, 1, 'C', False, aligned=True), Array(int16, 1, 'C', False, aligned=True), Array(float32, 1, 'C', False, aligned=True))",
     ],
-    'crossview.sections._pixels:active_cells_into': [
-        "(Array(int32, 2, 'C', False, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), int64, Array(int64, 1, 'C', False, aligned=True))",
-    ],
-    'crossview.sections._pixels:close_up': [
-        "(Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), int64, int64, int64)",
-    ],
     'crossview.sections._pixels:band_field_uniform': [
         "(Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, float64, int64, float64, Array(bool, 2, 'C', False, aligned=True), int64, Array(int32, 2, 'C', False, aligned=True))",
     ],

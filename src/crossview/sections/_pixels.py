@@ -193,7 +193,8 @@ def find_active_cells(band, r, dx, dy, dz, ang_h, ang_v, sec_max, slack, blocked
     kinds is -1 for a full cell, else the missing corner (0..3 = a..d);
     active cells are sorted row-major, row i's are ``row_start[i]:row_start[i + 1]``.
     """
-    H = band.shape[0]
+    # Hot loop: written out by hand, since numba calls with many array arguments cost ~100 ns each.
+    H, W = band.shape
     m_all = candidates.shape[0]
     rows = np.empty(m_all, np.int64)
     cols = np.empty(m_all, np.int64)
@@ -201,25 +202,8 @@ def find_active_cells(band, r, dx, dy, dz, ang_h, ang_v, sec_max, slack, blocked
     counts = np.empty(m_all, np.int64)
     kinds = np.empty(m_all, np.int64)
     row_start = np.zeros(H, np.int64)
-    m = active_cells_into(band, r, dx, dy, dz, ang_h, ang_v, sec_max, slack, blocked, candidates,
-                          rows, cols, k0s, counts, kinds, 0, row_start)
-    for i in range(1, H):
-        row_start[i] += row_start[i - 1]
-    return rows[:m], cols[:m], k0s[:m], counts[:m], kinds[:m], row_start
-
-
-@njit(cache=True, nogil=True)
-def active_cells_into(band, r, dx, dy, dz, ang_h, ang_v, sec_max, slack, blocked, candidates,
-                      rows, cols, k0s, counts, kinds, at, row_count):
-    """find_active_cells' pass writing its cells into ``rows[at:]``, ... (arrays the caller
-    holds, at least ``at + len(candidates)`` long) and adding each cell row's count to
-    ``row_count[i + 1]``; returns how many it wrote. Two threads fill one set of arrays
-    this way for an image's two halves, so that no array is joined after them."""
-    # Hot loop: written out by hand, since numba calls with many array arguments cost ~100 ns each.
-    H, W = band.shape
-    m_all = candidates.shape[0]
     use_blocked = blocked.shape[0] > 1
-    m = at
+    m = 0
     w1 = W - 1
     i = 0
     row_end = w1
@@ -276,20 +260,11 @@ def active_cells_into(band, r, dx, dy, dz, ang_h, ang_v, sec_max, slack, blocked
         k0s[m] = lo
         counts[m] = hi - lo
         kinds[m] = kind
-        row_count[i + 1] += 1
+        row_start[i + 1] += 1
         m += 1
-    return m - at
-
-
-@njit(cache=True, nogil=True)
-def close_up(rows, cols, k0s, counts, kinds, src, dst, n):
-    """Move entries ``src:src + n`` of the five arrays down to ``dst`` (``dst <= src``)."""
-    for q in range(n):
-        rows[dst + q] = rows[src + q]
-        cols[dst + q] = cols[src + q]
-        k0s[dst + q] = k0s[src + q]
-        counts[dst + q] = counts[src + q]
-        kinds[dst + q] = kinds[src + q]
+    for i in range(1, H):
+        row_start[i] += row_start[i - 1]
+    return rows[:m], cols[:m], k0s[:m], counts[:m], kinds[:m], row_start
 
 
 @njit(cache=True)

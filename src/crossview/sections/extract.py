@@ -273,29 +273,27 @@ def _trace(ctx: _Context, n_dev, c0, levels, tile_mask, tile, band) -> _Traced:
     if step is None:
         lut, lut_lo, lut_w = _levels_lut(levels)
         levels_ext = np.append(levels, np.inf)
-    def candidates(mask, size, rows):
-        """band on the tiles of ``mask``, then the candidate cells among cell rows ``rows``."""
+    def cells(mask, size, rows):
+        """band on the tiles of ``mask``, then the active cells among cell rows ``rows``."""
         if step is not None:
             _pixels.band_field_uniform(r, *soa, n_dev, c0, float(levels[0]), 1.0 / step, len(levels), _EPS_REL,
                                        mask, size, band)
         else:
             _pixels.band_field(r, *soa, n_dev, c0, levels_ext, lut, lut_lo, lut_w, _EPS_REL, mask, size, band)
-        return _pixels.candidate_indices(band, mask, size, rows[0], rows[1])
+        return _Active(*_pixels.find_active_cells(band, r, *soa, ang_h, ang_v, sec_max, slack, blocked,
+                                                  _pixels.candidate_indices(band, mask, size, rows[0], rows[1])))
 
     if tile_mask.size == 1 and H * W >= _HALVES_MIN and H >= 64:
         # A large image in one pass: its upper and lower halves on two threads (each writes its
-        # own rows of band and flags, and the one row both write gets the same values), then
-        # each half's active cells into its own stretch of one set of arrays.
+        # own rows of band and flags, and the one row both write gets the same values).
         half = (H + 1) // 2
         upper_tiles = np.zeros((2, -(-W // half)), np.bool_)
         upper_tiles[0] = True
-        upper = worker("trace").submit(candidates, upper_tiles, half, (0, half))
-        lower = candidates(~upper_tiles, half, (half, H - 1))
-        upper = upper.result()
-        active = _active_halves(upper, lower, band, r, soa, ang_h, ang_v, sec_max, slack, blocked)
+        upper = worker("trace").submit(cells, upper_tiles, half, (0, half))
+        lower = cells(~upper_tiles, half, (half, H - 1))
+        active = _join_active(upper.result(), lower)
     else:
-        active = _Active(*_pixels.find_active_cells(band, r, *soa, ang_h, ang_v, sec_max, slack, blocked,
-                                                    candidates(tile_mask, tile, (0, H - 1))))
+        active = cells(tile_mask, tile, (0, H - 1))
     counts = active.count
     starts = np.zeros(len(counts) + 1, np.int64)
     np.cumsum(counts, out=starts[1:])
@@ -333,25 +331,10 @@ def _level_split(k0s, counts, n_levels):
     return split if 0 < split < n_levels else None
 
 
-def _active_halves(upper, lower, band, r, soa, ang_h, ang_v, sec_max, slack, blocked) -> _Active:
-    """The active cells of an image's upper and lower cell rows (candidates ``upper``,
-    ``lower``), found on two threads into one set of arrays: the upper half's from 0, the
-    lower's after room for all the upper candidates, then moved down to follow the upper's
-    cells (row-major, as one pass gives them)."""
-    arrays = [np.empty(len(upper) + len(lower), np.int64) for _ in range(5)]
-    row_start = np.zeros(band.shape[0], np.int64)  # (the halves count disjoint rows)
-
-    def find(cands, at):
-        return _pixels.active_cells_into(band, r, *soa, ang_h, ang_v, sec_max, slack, blocked, cands, *arrays, at,
-                                         row_start)
-
-    pending = worker("trace").submit(find, upper, 0)
-    m_lower = find(lower, len(upper))
-    m_upper = pending.result()
-    _pixels.close_up(*arrays, len(upper), m_upper, m_lower)
-    np.cumsum(row_start, out=row_start)
-    m = m_upper + m_lower
-    return _Active(*(a[:m] for a in arrays), row_start)
+def _join_active(a: _Active, b: _Active) -> _Active:
+    """The active cells of the upper cell rows ``a`` and the lower ``b`` as one (row_start
+    counts the cells in the rows above each row)."""
+    return _Active(*(np.concatenate([x, y]) for x, y in zip(a[:5], b[:5])), a.row_start + b.row_start)
 
 
 def _join_traces(*parts: _Traced) -> _Traced:
