@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model.carving import MIN_COS
+from ..model.carving import MIN_COS, maps_state
 
 __all__ = ["blocked_by_skin"]
 
@@ -46,10 +46,9 @@ def blocked_by_skin(points, targets, maps, skip, box_lo, box_hi) -> np.ndarray:
     T = np.ascontiguousarray(targets, np.float64).reshape(-1, 3)
     if not len(P) or not maps:
         return np.zeros(len(P), bool)
-    meta = np.array([np.concatenate([m.origin, m.axes.ravel(), m.lo, m.step, [m.r0, m.scale]]) for m in maps])
-    shapes = np.array([m.q.shape for m in maps], np.int64)
+    packed = maps_state(list(maps))  # (the database's layout: 18 numbers a map, its bins in one array)
+    meta, shapes, q = packed["free_meta"], packed["free_shape"], packed["free_q"]
     offsets = np.concatenate([[0], np.cumsum(shapes[:, 0] * shapes[:, 1])]).astype(np.int64)
-    q = np.concatenate([m.q.ravel() for m in maps])
     skip = np.ascontiguousarray(np.broadcast_to(np.asarray(skip, np.float64), (len(P),)))
     return _blocked(P, T, skip, np.asarray(box_lo, np.float64), np.asarray(box_hi, np.float64),
                     meta, shapes, offsets, q, SHELL_BINS)
