@@ -370,8 +370,8 @@ def test_a_depth_step_in_a_cyberware_grid_is_never_bridged():
     """A Cyberware-like scan (rows fan from an apex in y-z, the head steps 0.5 mm along x) of
     two flat faces 4 mm apart in depth: with the viewpoint estimated from the scan, as the
     reader does, no contour crosses the step (it ends there with reason "jump"). A step of
-    eight sample spacings is steeper than a measured grid's 75 degrees but within 85: under
-    the sensor models' rule some planes' contours bridge it."""
+    eight sample spacings is steeper than a measured grid's 75 degrees but within 85: the
+    sensor models' 85 degrees stop it only as a lone leap (docs/sections.md)."""
     rows, cols = 300, 200
     apex = np.array([0.17, 0.80])
     phi = np.radians(np.linspace(-9.0, 0.0, rows))
@@ -394,4 +394,7 @@ def test_a_depth_step_in_a_cyberware_grid_is_never_bridged():
     assert bridging(s) == 0
     ends = [r for k in range(len(planes)) for c in s[k] for r in c.end_reasons]
     assert ends.count("jump") >= len(planes)  # each plane's contour stops at the step
-    assert bridging(cv.extract_sections(view, planes, max_incidence=85.0)) > 0
+    # within 85 degrees the step is no jump by its length, only by its short neighbours
+    steep = cv.extract_sections(view, planes, max_incidence=85.0)
+    assert bridging(steep) == 0
+    assert [r for k in range(len(planes)) for c in steep[k] for r in c.end_reasons].count("jump") >= len(planes)

@@ -20,6 +20,8 @@ Conventions of every kernel here (no checks: the public function checks):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -141,6 +143,19 @@ def clear_tiles(tile_mask, tile, band):
                         band[i, j] = -1
 
 
+#: A step longer than this many lateral spacings (1 / cos 75 degrees) whose neighbours on
+#: the same line of pixels both change the range by under a third of its own change is a
+#: jump edge even where
+#: ``max_incidence`` allows it: a surface inclined that steeply to the beams spaces every
+#: sample alike, while a lone long step is a depth discontinuity (an occluding edge in front
+#: of a farther surface) whose chord would run through space no beam saw.
+LONE_SEC = 1.0 / math.cos(math.radians(75.0))
+#: How many times both its neighbours' range steps a step's must be to stand alone (range
+#: steps, not 3-D lengths: beyond 75 degrees a step is nearly along its beams, and the test
+#: then reads one array, not four; 3-D lengths cost 5-8% of a seed view's extraction).
+LONE_RATIO = 3.0
+
+
 @njit(cache=True, inline="always")
 def apart(r, dx, dy, dz, i0, j0, i1, j1, spacing, sec_max, slack):
     """True when two valid samples are farther apart in 3-D than one surface allows.
@@ -150,14 +165,40 @@ def apart(r, dx, dy, dz, i0, j0, i1, j1, spacing, sec_max, slack):
     surface inclined by ``theta`` to the beams spaces them ``1 / cos(theta)``
     times that. ``sec_max = 1 / cos(max_incidence)``; ``slack`` allows for noise.
     The distance is the samples' own (float64), whatever the beams' accuracy.
+    A step beyond ``LONE_SEC`` spacings is also apart when it is a lone leap
+    (``sec_max > LONE_SEC`` only): the samples one further along the same line,
+    before (i0, j0) and after (i1, j1), both returned, and the range changes
+    from them to (i0, j0) and (i1, j1) each under ``1 / LONE_RATIO`` of
+    ``|r1 - r0|``.
     """
     ra = np.float64(r[i0, j0])
     rb = np.float64(r[i1, j1])
     ex = ra * dx[i0, j0] - rb * dx[i1, j1]
     ey = ra * dy[i0, j0] - rb * dy[i1, j1]
     ez = ra * dz[i0, j0] - rb * dz[i1, j1]
-    lim = min(ra, rb) * spacing * sec_max + slack
-    return ex * ex + ey * ey + ez * ez > lim * lim
+    d2 = ex * ex + ey * ey + ez * ez
+    lateral = min(ra, rb) * spacing
+    near = lateral * min(sec_max, LONE_SEC) + slack
+    if d2 <= near * near:  # most pairs: one surface under either rule
+        return False
+    lim = lateral * sec_max + slack
+    if d2 > lim * lim:
+        return True
+    if sec_max <= LONE_SEC:
+        return False
+    # a lone leap: the range steps that continue this one on its line, before and after it,
+    # both returned and short beside it (a grazing surface's long steps come in runs)
+    H, W = r.shape
+    ai = 2 * i0 - i1
+    aj = 2 * j0 - j1
+    bi = 2 * i1 - i0
+    bj = 2 * j1 - j0
+    if ai < 0 or aj < 0 or bi < 0 or bj < 0 or ai >= H or aj >= W or bi >= H or bj >= W:
+        return False
+    short = abs(rb - ra) / LONE_RATIO
+    rs = np.float64(r[ai, aj])
+    rt = np.float64(r[bi, bj])
+    return rs > 0.0 and rt > 0.0 and abs(ra - rs) < short and abs(rt - rb) < short
 
 
 @njit(cache=True, inline="always")
