@@ -63,3 +63,27 @@ def test_a_long_face_at_grazing_incidence_stays_one_curve():
         steps = np.linalg.norm(np.diff(curve.points, axis=0), axis=1)
         assert steps.max() > 1.0 / np.cos(np.radians(75.0)) * spacing
         assert "jump" not in curve.end_reasons
+
+
+def test_no_chord_cuts_a_blind_pockets_hidden_corner():
+    # An upright with a blind pocket opening to +x (back wall x = -26, side walls y = +-12),
+    # seen from off its open side: the side wall y = 12 faces away, and one beam past the
+    # face's edge lands on the back wall 6.3 mm deeper (10.8 spacings; 85 degrees allow 11.5).
+    solid = cv.difference([cv.box([-30, 0, 35], [20, 60, 60]), cv.box([-22, 0, 40], [8, 24, 20])])
+    sensor = cv.Sensor("s", cv.SphericalDevice(256, 256, (-14, 14), (-14, 14)),
+                       cv.Pose(cv.look_at_rotation([281.37, 103.95, 37.75], [0, 0, 32.5], [0, 0, 1]),
+                               [281.37, 103.95, 37.75]))
+    view = cv.Scene([("upright", solid)], [sensor]).scan()[0]
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 31.5, 49.5, 3.0)  # through the pocket
+    sections = cv.extract_sections(view, planes)
+    for k, plane in enumerate(planes):
+        exact = solid.section(plane).boundary
+        assert sections[k], k
+        for c in sections[k]:
+            p = np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d
+            t = np.linspace(0, 1, 9)[:, None, None]
+            along = (p[:-1] + t * (p[1:] - p[:-1])).reshape(-1, 2)  # every segment, densely
+            worst = shapely.distance(shapely.points(along), exact).max()
+            # within a footprint (0.6 mm here: corners between samples); the chord past the
+            # hidden side wall ran 1.5-2.1 mm inside the corner
+            assert worst < 330 * view.device.angular_step(), (k, worst)
