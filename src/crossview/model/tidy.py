@@ -54,6 +54,13 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
             if grown == 0.0 and len(merged) == len(others):
                 out = merged  # p added nothing: it was redundant (and is folded in); all are copies
                 todo = list(_redundancy_candidates(out, [True] * len(out))[::-1])
+            elif len(p) < ALONGSIDE_MIN_WAY and len(merged) > len(others) and grown < thresh:
+                # a fragment too short for its tangents to say which way it runs, beside the
+                # others all along, that the merge (which needs the tangents to agree) kept
+                # apart for less new contour than the tolerance: noise, judged by nearness
+                # (left, the gaps would pair the others' ends through it)
+                out = [q for b, q in enumerate(out) if b != a]
+                todo = list(_redundancy_candidates(out, [True] * len(out))[::-1])
     return out
 
 
