@@ -145,14 +145,15 @@ def clear_tiles(tile_mask, tile, band):
 
 #: A step longer than this many lateral spacings (1 / cos 75 degrees) whose neighbours on
 #: the same line of pixels both change the range by under a third of its own change is a
-#: jump edge even where
-#: ``max_incidence`` allows it: a surface inclined that steeply to the beams spaces every
-#: sample alike, while a lone long step is a depth discontinuity (an occluding edge in front
-#: of a farther surface) whose chord would run through space no beam saw.
+#: jump edge even where ``max_incidence`` allows it: a surface inclined that steeply to the
+#: beams spaces every sample alike, while a lone long step is a depth discontinuity (an
+#: occluding edge in front of a farther surface) whose chord would run through space no
+#: beam saw.
 LONE_SEC = 1.0 / math.cos(math.radians(75.0))
 #: How many times both its neighbours' range steps a step's must be to stand alone (range
 #: steps, not 3-D lengths: beyond 75 degrees a step is nearly along its beams, and the test
-#: then reads one array, not four; 3-D lengths cost 5-8% of a seed view's extraction).
+#: reads one array, not four: with 3-D lengths the rule cost 20-25% of a seed view's
+#: extraction, with range steps in a kernel of their own 7-10%, written out here 0-4%).
 LONE_RATIO = 3.0
 
 
