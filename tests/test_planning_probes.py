@@ -63,3 +63,49 @@ def test_a_mouth_is_probed_on_its_walls_and_floor(monkeypatch):
         floor = 0.5 * (a + b) + want * inward
         assert np.allclose(pts[2:, :2], floor + np.outer([-0.25, 0, 0.25], b - a), atol=1e-6)
         assert np.allclose(normals[2:, :2], [0, -1], atol=1e-3)  # out of the mouth
+
+
+
+def _deep_slot(azimuths):
+    # a slot 12 wide and 29.5 deep in a box's -y side (walls x = -6 and 6, floor y = 9.5)
+    solid = cv.difference([cv.box([0, 0, 10], [60, 40, 20]), cv.box([0, -5.5, 10], [12, 30, 30])])
+    scene = cv.Scene([("slotted", solid)], [])
+    model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0))
+    for az in azimuths:
+        model.update(_view(scene, az, elevation=10.0))
+    return model
+
+
+def _probes_of(model, wall_x, end_y):
+    """The gap that starts on (or at the floor's end by) the wall x = wall_x and ends at
+    y = end_y, whether gap_depths calls it a mouth, and its probes and their normals."""
+    gaps = model.gaps(0)
+    (g_i,) = [i for i, g in enumerate(gaps) if abs(abs(g.start[0]) - abs(wall_x)) < 0.5
+              and abs(g.end[1] - end_y) < 0.1 and g.start[0] * wall_x > 0]
+    pts, owner, normals, lengths, skip = gap_probes(model)
+    return gaps[g_i], bool(model.gap_depths()[0][g_i]), pts[owner == g_i], normals[owner == g_i]
+
+
+def test_a_wall_shadowed_down_to_its_corner_is_probed_along_the_wall():
+    # From 30 degrees off the slot's axis the wall x = -6 is seen down to about y = -0.6
+    # (the opposite rim's shadow), and from straight in the floor from the corner on. The
+    # gap between them opens on space seen empty (a mouth by its outer side), but its tail's
+    # piece runs on to its head and the head's piece (the floor) turns out of the slot: the
+    # hidden contour is the rest of the wall, not a concavity behind it (the mouth's probes
+    # went 10 and 20 mm into the material).
+    gap, mouth, mine, facing = _probes_of(_deep_slot((-60.0, -90.0, -120.0, 0.0, 180.0)), -6.0, 9.5)
+    assert -3 < gap.start[1] < 3 and mouth
+    assert len(mine) == 5
+    assert np.all(np.abs(mine[:, 0] + 6) < 1.5)  # along the wall
+    assert np.all((mine[:, 1] > gap.start[1]) & (mine[:, 1] < 9.5))  # between the wall's seen end and the floor
+    assert np.all(facing[:4, 0] > 0.85)  # facing across the slot (the last turns toward the floor)
+
+
+def test_a_wall_no_view_saw_is_probed_along_the_wall():
+    # Without the view from the other side the wall x = 6 (facing -x) is never seen: a gap
+    # from the floor's end to the rim, its pieces (the floor, the face) both leaving
+    # sideways, into the material: the wall runs between them.
+    gap, mouth, mine, facing = _probes_of(_deep_slot((-60.0, -90.0)), 6.0, -20.0)
+    assert gap.start[1] > 9 and mouth and len(mine) == 5
+    assert np.all(np.abs(mine[:, 0] - 6) < 0.15 * gap.length)  # about the wall, not 12-24 mm into the material
+    assert np.all((mine[:, 1] > -20) & (mine[:, 1] < 9.5)) and np.all(facing[:, 0] < -0.9)  # facing across

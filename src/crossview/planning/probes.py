@@ -41,6 +41,9 @@ def gap_probes(model):
       contour inside the concavity, as deep as the unseen space behind it goes
       (:meth:`CrossSectionModel.gap_depths`), at most twice its chord: one probe on each wall
       at half that depth, facing across, three on the floor, facing out of the mouth.
+      Unless its ends' pieces say it lies along a face (:func:`_along_a_face`: a slot's
+      wall no view saw, or one seen down to where the opposite rim's shadow begins, the
+      floor beyond): then the face runs on between them, probed as below.
     - Any other gap hides the contour that leaves its tail along the tail's piece and reaches
       its head along the head's: five probes on that cubic Hermite curve (each end's direction
       from the last quarter chord of its piece; tangents as long as the chord), facing the
@@ -67,7 +70,8 @@ def gap_probes(model):
         t, o = t / L, o / np.linalg.norm(o)
         mid = 0.5 * (a + b)
         chords.extend([0.25 * L] * 5)
-        if mouth[g_i]:
+        dt, dh = tangents.get(g_i, (None, None))
+        if mouth[g_i] and not _along_a_face(dt, dh, t, o):
             D = min(max(float(depth[g_i]), 0.25 * L), 2.0 * L)
             for p, nrm in ((a - 0.5 * D * o, t), (b - 0.5 * D * o, -t), (mid - D * o - 0.25 * L * t, o),
                            (mid - D * o, o), (mid - D * o + 0.25 * L * t, o)):
@@ -75,7 +79,6 @@ def gap_probes(model):
                 owner.append(g_i)
                 normals.append(nrm)
             continue
-        dt, dh = tangents.get(g_i, (None, None))
         if dt is None:
             for th in _ARC:
                 nrm = math.cos(th) * t + math.sin(th) * o
@@ -99,6 +102,37 @@ def gap_probes(model):
     if not pts:
         return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip
     return np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float), skip
+
+
+#: An end's piece runs on along its gap's chord when within this angle of it (cosine, 10 degrees).
+_ALONG = np.cos(np.radians(10.0))
+
+
+def _along_a_face(dt, dh, t, o) -> bool:
+    """Whether a gap whose outer side was seen empty lies along a face rather than across a
+    concavity's mouth, judged by its ends' pieces (``dt`` leaving the tail beyond its piece,
+    ``dh`` leaving the head into its piece; ``t`` the chord, ``o`` its outer side; unit
+    vectors).
+
+    A mouth's contour turns into the concavity at the tail and out of it at the head: a
+    bore's rim in a face (both pieces along the chord), walls going deeper (the tail's piece
+    inward, the head's outward). Two other shapes are faces:
+
+    - an end turning away from the concavity (the tail's piece heading out, nearer ``o``
+      than the chord; the head's heading into the material): a wall no view saw, from the
+      floor's end to the rim, its pieces both leaving sideways;
+    - a corner: one end's piece runs on along the chord (within 10 degrees) and the other's
+      turns out of the mouth (the head's outward, or the tail's inward): a slot's wall seen
+      down to where the opposite rim's shadow begins, and the floor beyond.
+    """
+    if dt is None:
+        return False
+    tail_in, tail_along = -(dt @ o), dt @ t
+    head_out, head_along = dh @ o, dh @ t
+    if -tail_in > abs(tail_along) or -head_out > abs(head_along):
+        return True
+    return bool((tail_along >= _ALONG and head_out > abs(head_along))
+                or (head_along >= _ALONG and tail_in > abs(tail_along)))
 
 
 #: Where a far side's hidden contour is probed along its Hermite curve (0 = tail, 1 = head).
