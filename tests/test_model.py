@@ -496,3 +496,22 @@ def test_the_join_screen_lets_go_only_planes_with_nothing_to_join(monkeypatch):
     assert tidy._may_join([p, q], {}, 2.0, None)
     (one,) = tidy.close_small_gaps([p, q])
     assert one.pts[0, 0] == 0.0 and one.pts[-1, 0] == pytest.approx(20.0)
+
+
+def test_an_updates_gaps_closed_is_the_drop_in_the_models_gaps(seed_scene):
+    """``gaps_closed`` (counted from the open pieces, without making the gaps) is what
+    ``len(model.gaps())`` says before and after, view by view, also with noise (fragments,
+    pieces whose tail pairs with another's head) and views in another order."""
+    noisy = [seed_scene.scan_sensor(cv.Sensor(s.name, s.device, s.pose, noise=cv.NoiseModel(sigma=0.1, seed=40 + k)))
+             for k, s in enumerate(seed_scene.sensors)]
+    drops = []
+    for views in (noisy, noisy[::-1]):
+        model = cv.CrossSectionModel(PLANES)
+        before = 0
+        for v in views:
+            s = model.update(v)
+            after = len(model.gaps())
+            assert s.gaps_closed == max(before - after, 0)
+            drops.append(before - after)
+            before = after
+    assert max(drops) > 100 and min(drops) < 0  # (gaps both opened and closed)

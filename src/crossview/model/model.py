@@ -252,7 +252,7 @@ class CrossSectionModel:
         if isinstance(key, str) and key in self._seen:
             return UpdateSummary(name, True, 0.0, 0.0, 0, 0.0, 0, self._completeness_now())
         t1 = time.perf_counter()
-        gaps_before = len(self.gaps())
+        gaps_before = self._open_count()
         grew = set()  # planes whose pieces this view extended, joined or added to
 
         def fuse_plane(k):
@@ -294,7 +294,7 @@ class CrossSectionModel:
         self.views.append(name)
         self._mesh = None
         t2 = time.perf_counter()
-        closed = max(gaps_before - len(self.gaps()), 0)
+        closed = max(gaps_before - self._open_count(), 0)
         return UpdateSummary(name, False, 0.0, t2 - t1, added, new_len, closed, self._completeness_now())
 
     # -- state (for the database) ------------------------------------------------------
@@ -430,6 +430,11 @@ class CrossSectionModel:
         if missing:
             self._gaps.update(self._planes_gaps(missing))
         return [g for k in ks for g in self._gaps[k]]
+
+    def _open_count(self) -> int:
+        """How many gaps the model has: one per open piece (each plane's gaps pair its open
+        pieces' tails with their heads one to one, :func:`_pairs`), counted without making them."""
+        return sum(1 for ps in self._pieces for p in ps if not p.closed)
 
     def _planes_gaps(self, ks) -> dict:
         """{plane: its gaps} for planes ``ks``, all ends taken to 3-D in one call."""
