@@ -20,6 +20,10 @@ Also reported: the planning time per view.
     python3 bench/bench_planning.py [SCENE ...]     (default: all six; e.g. turret)
     python3 bench/bench_planning.py --oracle SCENE  (the plan's picks against the best views
         of 60 scanned for real after each view: 30 the plan ranks highest, 30 at random)
+    python3 bench/bench_planning.py --means [SCENE ...]  (mean true coverage after 6, 8 and
+        12 planned views over eight first views per scene: a steadier measure of a change to
+        the plan than the views-to-target counts, which one pick taken otherwise can move by
+        several; 48 runs, about a minute on two cores)
 """
 
 from __future__ import annotations
@@ -146,6 +150,57 @@ def oracle(name, views=12, pool=30):
         sensor = pick
 
 
+#: --means: the first view's (elevation, azimuth) in degrees, eight per scene.
+STARTS = ((0, -90), (30, -90), (15, 0), (45, 135), (0, 90), (30, 45), (15, -135), (60, 180))
+#: --means: the true coverage is read after these many planned views.
+CHECKPOINTS = (6, 8, 12)
+
+
+def _scene_means(name):
+    """Each first view's true coverage after CHECKPOINTS planned views, for one scene."""
+    import warnings
+
+    warnings.simplefilter("ignore")  # (the mesh warnings of the bored block's caps)
+    solid, (z0, z1) = {n: (s, z) for n, s, z in scenes()}[name]
+    scene = cv.Scene([(name, solid)], [])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
+    lo, hi = solid.bounds
+    centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
+    template = cv.Sensor("t", DEVICE, cv.Pose.identity())
+    rows = []
+    for elev, az in STARTS:
+        cands = _candidates(centre, template)
+        sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=elev, phase=az)[0]
+        model = cv.CrossSectionModel(planes)
+        row = []
+        for n in range(1, max(CHECKPOINTS) + 1):
+            model.update(scene.scan_sensor(sensor))
+            if n in CHECKPOINTS:
+                row.append(coverage(model, solid))
+            (pick,) = cv.plan_views(model, cands, n=1, floor=float(lo[2]))
+            cands = [c for c in cands if c is not pick.sensor]
+            sensor = pick.sensor
+        rows.append(row)
+    return name, rows
+
+
+def means(wanted):
+    from concurrent.futures import ProcessPoolExecutor
+
+    names = [n for n, _, _ in scenes() if not wanted or n in wanted]
+    print(f"mean true coverage after {' / '.join(map(str, CHECKPOINTS))} planned views, {len(STARTS)} first views "
+          "per scene")
+    every = []
+    with ProcessPoolExecutor(2) as pool:
+        for name, rows in pool.map(_scene_means, names):
+            r = 100 * np.array(rows)
+            every.append(r)
+            print(f"  {name:18s} " + " / ".join(f"{x:6.2f}" for x in r.mean(axis=0)) + "   first views: "
+                  + ", ".join(f"{c:.2f}" for c in r[:, -1]))
+    r = np.vstack(every)
+    print(f"  {'all ' + str(len(r)) + ' runs':18s} " + " / ".join(f"{x:6.2f}" for x in r.mean(axis=0)))
+
+
 def main():
     print(f"views to cover {100 * TARGET:.1f}% of the exact contours (0.5 mm), 256 x 256 spherical sensor at "
           f"{RADIUS:.0f} mm")
@@ -207,5 +262,7 @@ def main():
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--oracle"]:
         oracle(" ".join(sys.argv[2:]))
+    elif sys.argv[1:2] == ["--means"]:
+        means(sys.argv[2:])
     else:
         main()
