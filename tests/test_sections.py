@@ -606,8 +606,8 @@ def test_a_forked_child_extracts_with_its_own_thread(seed_scene):
 
 
 def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_answer():
-    """Above a quarter of a megapixel the sign is read on every k-th row and column: the same answer as every
-    cell, for a grid laid out either way round."""
+    """Above sixteen thousand cells the sign is read on every k-th row and column: the same answer as every
+    cell, for a grid laid out either way round, and for the measured grids of real scans."""
     import numpy as np
 
     from crossview.sections.extract import _HANDED_MAX, _handedness
@@ -620,6 +620,17 @@ def test_a_large_grids_handedness_is_read_on_a_subsample_with_the_full_grids_ans
         assert _handedness(dev) == (1 if np.median(full) > 0 else -1) == (1 if beta[0] < beta[1] else -1)
         # the same from the beams as a grid holds them (directions_at by indexing the grid)
         assert _handedness(cv.GridDevice(np.array(d))) == _handedness(dev)
+    from pathlib import Path
+
+    buddha = Path(__file__).resolve().parents[2] / "shared" / "data" / "stanford-happy-side" / "happySideRight.conf"
+    if buddha.is_file():  # (measured grids: a scanner's points, their directions estimated)
+        from crossview.rangeimage.readers import read_conf
+
+        for view in read_conf(buddha)[::3]:
+            d = view.device.directions()
+            assert d.shape[0] * d.shape[1] > _HANDED_MAX
+            full = np.einsum("ijk,ijk->ij", np.cross(d[:-1, 1:] - d[:-1, :-1], d[1:, :-1] - d[:-1, :-1]), d[:-1, :-1])
+            assert _handedness(view.device) == (1 if np.median(full[np.isfinite(full)]) > 0 else -1)
 
 
 def test_one_thread_extracts_what_two_do(seed_scene, monkeypatch):

@@ -220,7 +220,7 @@ def _robust_steps(ang: np.ndarray, axis: int) -> np.ndarray:
 
 
 #: Cells of a grid above which its handedness is read on a subsample of about this many.
-_HANDED_MAX = 1 << 18
+_HANDED_MAX = 1 << 14
 
 
 def _handedness(device) -> int:
@@ -232,9 +232,9 @@ def _handedness(device) -> int:
     layout and the other way for a mirrored one (a reversed scan direction, a
     grid stored bottom row first), the same for every curve of the view.
     """
-    # (a large grid's sign read on every k-th row and column: the median of a quarter of a million
+    # (a large grid's sign read on every k-th row and column: the median of sixteen thousand
     # cross products is theirs; a 4 Mpx scanner's first scan spent 0.9 s here on every cell, 0.37 s
-    # on a million)
+    # on a million, and a 348 x 473 measured Buddha scan 25 ms on every cell against 2 ms now)
     H, W = device.shape
     k = max(1, int(math.ceil(math.sqrt(H * W / _HANDED_MAX))))
     r0, r1, c0, c1 = np.arange(0, H - 1, k), np.arange(1, H, k), np.arange(0, W - 1, k), np.arange(1, W, k)
