@@ -655,3 +655,33 @@ def test_one_thread_extracts_what_two_do(seed_scene, monkeypatch):
     for a, b in ((one.offsets, two.offsets), (one.plane, two.plane), (one.points2d, two.points2d),
                  (one.ends, two.ends), (one.closed, two.closed)):
         assert np.array_equal(a, b)
+
+
+def test_the_measured_grids_step_median_is_each_windows_median():
+    """median_along (a sliding window's sorted buffer) gives, at every pixel, the median of
+    the finite values within half pixels along the axis, as np.nanmedian of that window:
+    random grids with ties and missing values, every window size and axis."""
+    import warnings
+
+    import numpy as np
+
+    from crossview.sections._pixels import median_along
+
+    rng = np.random.default_rng(7)
+    for trial in range(24):
+        H, W = (int(x) for x in rng.integers(1, 30, 2))
+        a = rng.random((H, W)).astype(np.float32)
+        if trial % 2:
+            a = np.round(a * 3).astype(np.float32)  # ties
+        a[rng.random((H, W)) < 0.6 * rng.random()] = np.nan
+        for half in (0, 1, 3):
+            for axis in (0, 1):
+                want = np.empty_like(a)
+                for i in range(H):
+                    for j in range(W):
+                        lo, hi = (max(i - half, 0), min(i + half + 1, H)) if axis == 0 else (max(j - half, 0), min(j + half + 1, W))
+                        win = a[lo:hi, j] if axis == 0 else a[i, lo:hi]
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore", RuntimeWarning)  # (an all-NaN window: NaN)
+                            want[i, j] = np.nanmedian(win)
+                assert np.array_equal(median_along(a, half, axis), want, equal_nan=True), (trial, half, axis)
