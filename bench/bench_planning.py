@@ -114,14 +114,17 @@ def _candidates(centre, template):
             + cv.ring_candidates(centre, RADIUS, LEVEL_RING, template, elevation=0, phase=7.5))
 
 
+def _setup(name):
+    """(solid, scene, planes, lowest corner, centre, template) of a named scene."""
+    solid, (z0, z1) = {n: (s, z) for n, s, z in scenes()}[name]
+    lo, hi = solid.bounds
+    return (solid, cv.Scene([(name, solid)], []), cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0),
+            np.asarray(lo), 0.5 * (np.asarray(lo) + np.asarray(hi)), cv.Sensor("t", DEVICE, cv.Pose.identity()))
+
+
 def oracle(name, views=12, pool=30):
     """Each planned view's true gain against the best of ``2 pool`` candidates scanned for real."""
-    solid, (z0, z1) = {n: (s, z) for n, s, z in scenes()}[name]
-    scene = cv.Scene([(name, solid)], [])
-    planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
-    lo, hi = solid.bounds
-    centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
-    template = cv.Sensor("t", DEVICE, cv.Pose.identity())
+    solid, scene, planes, lo, centre, template = _setup(name)
     cands = _candidates(centre, template)
     sensor = _ring(centre, template, 1, 0)[0]
     model = cv.CrossSectionModel(planes)
@@ -161,12 +164,7 @@ def _scene_means(name):
     import warnings
 
     warnings.simplefilter("ignore")  # (the mesh warnings of the bored block's caps)
-    solid, (z0, z1) = {n: (s, z) for n, s, z in scenes()}[name]
-    scene = cv.Scene([(name, solid)], [])
-    planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
-    lo, hi = solid.bounds
-    centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
-    template = cv.Sensor("t", DEVICE, cv.Pose.identity())
+    solid, scene, planes, lo, centre, template = _setup(name)
     rows = []
     for elev, az in STARTS:
         cands = _candidates(centre, template)
