@@ -65,7 +65,6 @@ def test_a_mouth_is_probed_on_its_walls_and_floor(monkeypatch):
         assert np.allclose(normals[2:, :2], [0, -1], atol=1e-3)  # out of the mouth
 
 
-
 def _deep_slot(azimuths):
     # a slot 12 wide and 29.5 deep in a box's -y side (walls x = -6 and 6, floor y = 9.5)
     solid = cv.difference([cv.box([0, 0, 10], [60, 40, 20]), cv.box([0, -5.5, 10], [12, 30, 30])])

@@ -658,8 +658,8 @@ def test_one_thread_extracts_what_two_do(seed_scene, monkeypatch):
 
 
 def test_the_measured_grids_step_median_is_each_windows_median():
-    """median_along (a sliding window's sorted buffer) gives, at every pixel, the median of
-    the finite values within half pixels along the axis, as np.nanmedian of that window:
+    """median_along gives, at every pixel, the median of the finite values within half
+    pixels along the axis, as np.nanmedian of that window:
     random grids with ties and missing values, every window size and axis."""
     import warnings
 
