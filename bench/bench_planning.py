@@ -20,10 +20,14 @@ Also reported: the planning time per view.
     python3 bench/bench_planning.py [SCENE ...]     (default: all six; e.g. turret)
     python3 bench/bench_planning.py --oracle SCENE  (the plan's picks against the best views
         of 60 scanned for real after each view: 30 the plan ranks highest, 30 at random)
+    python3 bench/bench_planning.py --true-greedy SCENE  (the bound of any one-view-at-a-time
+        plan: each next view the candidate adding most true coverage, all scanned for real;
+        about 10 minutes for the turret)
     python3 bench/bench_planning.py --means [SCENE ...]  (mean true coverage after 6, 8 and
-        12 planned views over eight first views per scene: a steadier measure of a change to
-        the plan than the views-to-target counts, which one pick taken otherwise can move by
-        several; 48 runs, about a minute on two cores)
+        12 planned views over eight first views per scene, and each run's views to the target
+        (up to 16): a steadier measure of a change to the plan than the single run's
+        views-to-target count, which one pick taken otherwise can move by several; 48 runs,
+        about two minutes on two cores)
 """
 
 from __future__ import annotations
@@ -153,6 +157,51 @@ def oracle(name, views=12, pool=30):
         sensor = pick
 
 
+def true_greedy(name):
+    """The bound of any plan one view at a time: from the planned runs' first view, each next
+    view the candidate that adds most true coverage (every candidate scanned for real)."""
+    solid, scene, planes, lo, centre, template = _setup(name)
+    cands = [c for c in _candidates(centre, template) if c.pose.translation[2] >= lo[2]]
+    ring = _best_ring(scene, planes, centre, template)
+    sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=ring[1] if ring else 30, phase=-90)[0]
+    model, scans = cv.CrossSectionModel(planes), {}
+    print(f"{name}: each next view the candidate adding most true coverage ({len(cands)} scanned for real)")
+    for n in range(1, MAX_VIEWS + 1):
+        model.update(scene.scan_sensor(sensor))
+        cov = coverage(model, solid)
+        d = sensor.pose.translation - centre
+        print(f"  view {n:2d} (elevation {np.degrees(np.arcsin(d[2] / np.linalg.norm(d))):5.1f}, azimuth "
+              f"{np.degrees(np.arctan2(d[1], d[0])):6.1f} deg): {100 * cov:.2f}%", flush=True)
+        if cov >= TARGET:
+            break
+        state, best = model.state(), (-1.0, None)
+        for s in cands:
+            if s.name not in scans:
+                scans[s.name] = scene.scan_sensor(s)
+            m = cv.CrossSectionModel.from_state(planes, state)
+            m.update(scans[s.name])
+            gain = coverage(m, solid) - cov
+            if gain > best[0]:
+                best = (gain, s)
+        cands = [c for c in cands if c is not best[1]]
+        sensor = best[1]
+
+
+def _best_ring(scene, planes, centre, template):
+    """(k, elevation) of the smallest evenly spaced ring that covers the target, or None."""
+    best = None
+    # a fixed schedule is taken whole: a ring of k views counts when all k together cover
+    # the target (the smallest such k over the elevations)
+    for elev in ELEVATIONS:
+        for k in range(3, MAX_VIEWS + 1):
+            if best is not None and k >= best[0]:
+                break
+            if _schedule_coverage(scene, planes, _ring(centre, template, k, elev)) >= TARGET:
+                best = (k, elev)
+                break
+    return best
+
+
 #: --means: the first view's (elevation, azimuth) in degrees, eight per scene.
 STARTS = ((0, -90), (30, -90), (15, 0), (45, 135), (0, 90), (30, 45), (15, -135), (60, 180))
 #: --means: the true coverage is read after these many planned views.
@@ -170,15 +219,20 @@ def _scene_means(name):
         cands = _candidates(centre, template)
         sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=elev, phase=az)[0]
         model = cv.CrossSectionModel(planes)
-        row = []
-        for n in range(1, max(CHECKPOINTS) + 1):
+        row, reached = [], MAX_VIEWS + 1
+        for n in range(1, MAX_VIEWS + 1):
             model.update(scene.scan_sensor(sensor))
+            cov = coverage(model, solid)
             if n in CHECKPOINTS:
-                row.append(coverage(model, solid))
+                row.append(cov)
+            if cov >= TARGET and reached > MAX_VIEWS:
+                reached = n
+            if reached <= MAX_VIEWS and n >= max(CHECKPOINTS):
+                break
             (pick,) = cv.plan_views(model, cands, n=1, floor=float(lo[2]))
             cands = [c for c in cands if c is not pick.sensor]
             sensor = pick.sensor
-        rows.append(row)
+        rows.append(row + [reached])
     return name, rows
 
 
@@ -191,10 +245,15 @@ def means(wanted):
     every = []
     with ProcessPoolExecutor(2) as pool:
         for name, rows in pool.map(_scene_means, names):
-            r = 100 * np.array(rows)
+            rows = np.array(rows)
+            r, reached = 100 * rows[:, :-1], rows[:, -1].astype(int)
             every.append(r)
             print(f"  {name:18s} " + " / ".join(f"{x:6.2f}" for x in r.mean(axis=0)) + "   first views: "
                   + ", ".join(f"{c:.2f}" for c in r[:, -1]))
+            print(f"  {'':18s} views to {100 * TARGET:.1f}%: "
+                  + ", ".join(str(v) if v <= MAX_VIEWS else f">{MAX_VIEWS}" for v in reached)
+                  + f" (median {'>' if np.median(reached) > MAX_VIEWS else ''}"
+                  f"{min(np.median(reached), MAX_VIEWS):g})")
     r = np.vstack(every)
     print(f"  {'all ' + str(len(r)) + ' runs':18s} " + " / ".join(f"{x:6.2f}" for x in r.mean(axis=0)))
 
@@ -211,16 +270,7 @@ def main():
         planes = cv.ParallelPlanes.from_range([0, 0, 1], z0, z1, 3.0)
         lo, hi = solid.bounds
         centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
-        best = None
-        # a fixed schedule is taken whole: a ring of k views counts when all k together cover
-        # the target (the smallest such k over the elevations)
-        for elev in ELEVATIONS:
-            for k in range(3, MAX_VIEWS + 1):
-                if best is not None and k >= best[0]:
-                    break
-                if _schedule_coverage(scene, planes, _ring(centre, template, k, elev)) >= TARGET:
-                    best = (k, elev)
-                    break
+        best = _best_ring(scene, planes, centre, template)
         top = None
         above = aimed_sensor(template, centre + [0, 0, RADIUS], centre, "above")
         for elev in ELEVATIONS:  # the best ring plus one view from straight above
@@ -260,6 +310,8 @@ def main():
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--oracle"]:
         oracle(" ".join(sys.argv[2:]))
+    elif sys.argv[1:2] == ["--true-greedy"]:
+        true_greedy(" ".join(sys.argv[2:]))
     elif sys.argv[1:2] == ["--means"]:
         means(sys.argv[2:])
     else:

@@ -19,12 +19,13 @@ def test_a_far_side_is_probed_behind_the_silhouette_facing_away():
     model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0))
     model.update(_view(scene, -90.0))
     (gap,) = model.gaps(0)
-    pts, owner, normals, lengths, skip = gap_probes(model)
+    pts, owner, normals, lengths, skip, weights = gap_probes(model)
     assert pts.shape == (5, 3) and (owner == 0).all() and lengths[0] == gap.length
     assert np.all(pts[:, 1] > 0)  # behind the silhouette, seen from -y
     assert np.all(np.hypot(pts[:, 0], pts[:, 1]) < 20.5)  # (a Hermite curve: no further out than the part)
     assert normals[2, 1] > 0.99  # the middle one faces straight away from the view
     assert np.allclose(np.linalg.norm(normals, axis=1), 1.0) and np.allclose(skip, 0.25 * gap.length)
+    assert np.allclose(weights, 0.2)  # (a far side's five probes share its contour alike)
 
 
 def _slotted_model():
@@ -42,7 +43,7 @@ def test_a_gap_deep_in_a_slot_turns_toward_its_floor():
     model = _slotted_model()
     (gap,) = model.gaps(0)
     assert abs(gap.start[0] + 6) < 0.1 and abs(gap.end[0] - 6) < 0.1 and -5 < gap.start[1] < -3  # wall to wall
-    pts, owner, normals, lengths, skip = gap_probes(model)
+    pts, owner, normals, lengths, skip, weights = gap_probes(model)
     # between the walls, deeper than the gap's ends, not through the floor
     assert np.all(np.abs(pts[:, 0]) < 6) and np.all(pts[:, 1] > gap.start[1]) and np.all(pts[:, 1] < -0.5)
     assert np.all(normals[:, 1] < -0.7) and normals[2, 1] < -0.99  # facing out of the slot, the middle straight out
@@ -55,7 +56,7 @@ def test_a_mouth_is_probed_on_its_walls_and_floor(monkeypatch):
     for depth, want in ((3.4, 3.4), (50.0, 2 * L), (0.1, 0.25 * L)):  # (at most two chords, at least a quarter)
         monkeypatch.setattr(cv.CrossSectionModel, "gap_depths", lambda self, plane=None, d=depth: (
             np.array([True]), np.array([d])))
-        pts, owner, normals, lengths, skip = gap_probes(model)
+        pts, owner, normals, lengths, skip, weights = gap_probes(model)
         inward = np.array([0.0, 1.0])  # (the gap runs along +x, the material on its left: +y)
         assert np.allclose(pts[0, :2], a + 0.5 * want * inward, atol=1e-6)  # the tail's wall, facing the head
         assert np.allclose(pts[1, :2], b + 0.5 * want * inward, atol=1e-6)
@@ -63,6 +64,8 @@ def test_a_mouth_is_probed_on_its_walls_and_floor(monkeypatch):
         floor = 0.5 * (a + b) + want * inward
         assert np.allclose(pts[2:, :2], floor + np.outer([-0.25, 0, 0.25], b - a), atol=1e-6)
         assert np.allclose(normals[2:, :2], [0, -1], atol=1e-3)  # out of the mouth
+        # each probe weighs the contour it stands for: a wall its depth, the floor its chord
+        assert np.allclose(weights, np.array([want, want, L / 3, L / 3, L / 3]) / (2 * want + L))
 
 
 def _deep_slot(azimuths):
@@ -81,7 +84,7 @@ def _probes_of(model, wall_x, end_y):
     gaps = model.gaps(0)
     (g_i,) = [i for i, g in enumerate(gaps) if abs(abs(g.start[0]) - abs(wall_x)) < 0.5
               and abs(g.end[1] - end_y) < 0.1 and g.start[0] * wall_x > 0]
-    pts, owner, normals, lengths, skip = gap_probes(model)
+    pts, owner, normals, lengths, skip, weights = gap_probes(model)
     return gaps[g_i], bool(model.gap_depths()[0][g_i]), pts[owner == g_i], normals[owner == g_i]
 
 
@@ -108,3 +111,21 @@ def test_a_wall_no_view_saw_is_probed_along_the_wall():
     assert gap.start[1] > 9 and mouth and len(mine) == 5
     assert np.all(np.abs(mine[:, 0] - 6) < 0.15 * gap.length)  # about the wall, not 12-24 mm into the material
     assert np.all((mine[:, 1] > -20) & (mine[:, 1] < 9.5)) and np.all(facing[:, 0] < -0.9)  # facing across
+
+
+def test_a_probe_counts_within_the_candidates_own_max_incidence():
+    # The plan predicts what a candidate's sections keep: surfaces up to its device's
+    # max_incidence (85 degrees for a sensor model), not a stricter limit of its own.
+    import pytest
+
+    model = _slotted_model()
+    ring = cv.ring_candidates([0, 0, 10], 300.0, 36, TEMPLATE, elevation=20.0)
+
+    def gains(**kw):  # each candidate's own expected gain
+        return np.array([cv.plan_views(model, [s], **kw)[0].gain for s in ring])
+
+    own, at85, at75 = gains(), gains(max_incidence=85.0), gains(max_incidence=75.0)
+    assert TEMPLATE.device.max_incidence == 85.0 and np.array_equal(own, at85)
+    assert np.all(at75 <= at85) and np.any(at75 < at85)  # (probes some candidates see at 75-85 degrees)
+    with pytest.raises(cv.InputError, match="max_incidence: must lie strictly between 0 and 90"):
+        cv.plan_views(model, ring, max_incidence=90)

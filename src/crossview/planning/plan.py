@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 
@@ -15,10 +14,6 @@ from .probes import gap_probes
 
 __all__ = ["PlannedView", "plan_views"]
 
-#: A gap counts as seen from a candidate whose line of sight meets its outward side within
-#: this angle of the normal (beyond, the surface is grazed and its returns are jump edges).
-MAX_INCIDENCE_DEG = 75.0
-
 
 @dataclass(frozen=True)
 class PlannedView:
@@ -29,8 +24,8 @@ class PlannedView:
     sensor : Sensor
     gain : float, model units
         Gap length expected to close: each gap the candidate sees counts its length times the
-        share of its five probes (along the contour it may hide) in the field, in range,
-        facing the candidate and not hidden behind the measured surface.
+        share of the contour it may hide that its probes stand for, those in the field, in
+        range, facing the candidate and not hidden behind the measured surface.
     gaps : int
         Gaps it sees at least in part.
     rank : int
@@ -72,7 +67,7 @@ def _in_field(device, x) -> np.ndarray:
 
 
 def plan_views(model, candidates, n: int = 1, standoff: float | None = None, floor: float | None = None,
-               max_incidence: float = MAX_INCIDENCE_DEG) -> list[PlannedView]:
+               max_incidence: float | None = None) -> list[PlannedView]:
     """Rank candidate sensors by the unseen contour each is expected to close, from the model alone.
 
     Parameters
@@ -90,6 +85,10 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
     floor : float, optional
         Candidates below this height (model z) are unreachable (a table, a turntable).
     max_incidence : float, degrees, optional
+        A probe counts for a candidate whose line of sight meets its outward side within this
+        angle of its normal. Default: each candidate's own device's ``max_incidence``, the
+        steepest surface its sections keep (85 for sensor models, 75 for measured grids;
+        docs/sections.md): beyond it the surface is grazed and its returns are jump edges.
 
     Returns
     -------
@@ -103,8 +102,9 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
     inside a concavity's mouth, or along the curve a far side's ends point along). A probe
     counts for a candidate when it lies in the candidate's field and range, faces it within
     ``max_incidence``, and the line of sight meets neither the model's open mesh (one batch of
-    Embree rays) nor the skin any view measured (:mod:`crossview.planning.occlusion`). The
-    true scene is never consulted.
+    Embree rays) nor the skin any view measured (:mod:`crossview.planning.occlusion`); it
+    counts for the share of its gap's hidden contour it stands for (a mouth's wall probes for
+    its walls, its floor probes for its floor). The true scene is never consulted.
 
     Examples
     --------
@@ -126,6 +126,12 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
             raise InputError(f"candidates: expected Sensor values, got {type(s).__name__}")
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise InputError(f"n: expected a positive whole number, got {n!r}")
+    if max_incidence is None:
+        incidence = np.array([float(s.device.max_incidence) for s in cands])
+    elif isinstance(max_incidence, (int, float)) and 0 < max_incidence < 90:
+        incidence = np.full(len(cands), float(max_incidence))
+    else:
+        raise InputError(f"max_incidence: must lie strictly between 0 and 90 degrees, got {max_incidence!r}")
     lo, hi = (np.asarray(b, float) for b in model.bounds) if model.num_points else (np.zeros(3), np.zeros(3))
     if standoff is None:
         standoff = 0.1 * float(np.max(hi - lo)) if model.num_points else 0.0
@@ -136,23 +142,24 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
         reach &= np.linalg.norm(outside, axis=1) >= standoff
     if floor is not None:
         reach &= pos[:, 2] >= float(floor)
-    probes, owner, outward, lengths, skip = gap_probes(model)
+    probes, owner, outward, lengths, skip, weights = gap_probes(model)
     seen = np.zeros((len(cands), len(probes)), bool)
     if len(probes):
         mesh = _occluder(model)
         pad = 0.05 * float(np.max(hi - lo))
         reachable = [s for s, r in zip(cands, reach) if r]
-        cos_max = math.cos(math.radians(max_incidence))
+        cos_max = np.cos(np.radians(incidence[reach]))
         seen[reach] = _visible(reachable, probes, outward, mesh, cos_max, model.free_space, skip, lo - pad, hi + pad)
         if not seen.any() and model.free_space:
             # the measured skin hides every probe from every candidate: rather than stop, plan
             # as if it hid none (the skin test is a bound; a gap left is worth a try)
             seen[reach] = _visible(reachable, probes, outward, mesh, cos_max)
-    # a gap's share: the fraction of its probes seen; gain = length x share
+    # a gap's share: the part of its hidden contour its seen probes stand for; gain = length x share
     G = len(lengths)
     share = np.zeros((len(cands), G))
     for g in range(G):
-        share[:, g] = seen[:, owner == g].mean(axis=1) if np.any(owner == g) else 0.0
+        mine = owner == g
+        share[:, g] = seen[:, mine] @ weights[mine] if np.any(mine) else 0.0
     left = np.ones(G)  # what remains unseen of each gap, as views are picked
     out, used = [], np.zeros(len(cands), bool)
     for rank in range(min(n, int(reach.sum()))):
@@ -179,8 +186,8 @@ def _occluder(model):
 
 
 def _visible(sensors, probes, normals, mesh, cos_max, maps=(), skip=None, box_lo=None, box_hi=None) -> np.ndarray:
-    """(S, P) bool: probe p seen by sensor s (field, range, facing, nothing measured between:
-    neither the model's mesh nor, within the box, the skin any view measured)."""
+    """(S, P) bool: probe p seen by sensor s (field, range, facing within ``cos_max[s]``, nothing
+    measured between: neither the model's mesh nor, within the box, the skin any view measured)."""
     out = np.zeros((len(sensors), len(probes)), bool)
     origins, dirs, where, far = [], [], [], []
     for i, s in enumerate(sensors):
@@ -188,7 +195,7 @@ def _visible(sensors, probes, normals, mesh, cos_max, maps=(), skip=None, box_lo
         d = probes - c
         dist = np.linalg.norm(d, axis=1)
         u = d / dist[:, None]
-        ok = (-np.einsum("ij,ij->i", u, normals)) >= cos_max  # the probe's surface faces the sensor
+        ok = (-np.einsum("ij,ij->i", u, normals)) >= cos_max[i]  # the probe's surface faces the sensor
         ok &= dist <= s.max_range
         ok &= _in_field(s.device, d @ np.asarray(s.pose.rotation, float))  # device frame: R^T (p - c)
         out[i] = ok

@@ -21,7 +21,8 @@ _ARC = np.radians([150.0, 120.0, 90.0, 60.0, 30.0])
 
 
 def gap_probes(model):
-    """Five probes on the contour each gap of ``model`` may hide.
+    """Five probes on the contour each gap of ``model`` may hide, each weighed by the share
+    of that contour it stands for.
 
     Returns
     -------
@@ -34,21 +35,25 @@ def gap_probes(model):
         Each gap's chord.
     skip : (P,) float64, model units
         How near its probe a line of sight is not tested for measured skin (a quarter chord).
+    weights : (P,) float64
+        The share of its gap's hidden contour each probe stands for (a gap's weights sum to 1).
 
     Notes
     -----
     - A *mouth* (a gap whose outer side a view saw empty: a bore, a pocket, a slot) hides
       contour inside the concavity, as deep as the unseen space behind it goes
       (:meth:`CrossSectionModel.gap_depths`), at most twice its chord: one probe on each wall
-      at half that depth, facing across, three on the floor, facing out of the mouth.
+      at half that depth, facing across, three on the floor, facing out of the mouth. A wall
+      probe stands for its wall (the depth), the floor's for a third of the chord each: a
+      deep bore's walls are most of what it hides, and only a view off its axis sees them.
       Unless its ends' pieces say it lies along a face (:func:`_along_a_face`: a slot's
       wall no view saw, or one seen down to where the opposite rim's shadow begins, the
       floor beyond): then the face runs on between them, probed as below.
     - Any other gap hides the contour that leaves its tail along the tail's piece and reaches
       its head along the head's: five probes on that cubic Hermite curve (each end's direction
       from the last quarter chord of its piece; tangents as long as the chord), facing the
-      curve's outer side. A far side bulges out behind its silhouette; a gap from a slot's
-      floor to its wall turns the corner between them.
+      curve's outer side, a fifth of the contour each. A far side bulges out behind its
+      silhouette; a gap from a slot's floor to its wall turns the corner between them.
     - A gap whose pieces give no direction: the half circle over its chord on the outer side,
       each probe facing away from its centre.
     - Curves keep the material on their left seen from their plane's +normal m, so the outer
@@ -57,7 +62,7 @@ def gap_probes(model):
     gaps = model.gaps()
     mouth, depth = model.gap_depths() if gaps else (np.zeros(0, bool), np.zeros(0))
     tangents = _end_tangents(model, gaps)
-    pts, owner, normals, lengths, chords = [], [], [], [], []
+    pts, owner, normals, lengths, chords, weights = [], [], [], [], [], []
     for g_i, g in enumerate(gaps):
         m = np.asarray(model.planes[g.plane].normal, float)
         a, b = np.asarray(g.start, float), np.asarray(g.end, float)
@@ -73,12 +78,14 @@ def gap_probes(model):
         dt, dh = tangents.get(g_i, (None, None))
         if mouth[g_i] and not _along_a_face(dt, dh, t, o):
             D = min(max(float(depth[g_i]), 0.25 * L), 2.0 * L)
+            weights.extend(np.array([D, D, L / 3, L / 3, L / 3]) / (2 * D + L))
             for p, nrm in ((a - 0.5 * D * o, t), (b - 0.5 * D * o, -t), (mid - D * o - 0.25 * L * t, o),
                            (mid - D * o, o), (mid - D * o + 0.25 * L * t, o)):
                 pts.append(p)
                 owner.append(g_i)
                 normals.append(nrm)
             continue
+        weights.extend([0.2] * 5)
         if dt is None:
             for th in _ARC:
                 nrm = math.cos(th) * t + math.sin(th) * o
@@ -100,8 +107,9 @@ def gap_probes(model):
             normals.append(nrm / nn if nn > 0 else o)
     skip = np.array(chords, float)
     if not pts:
-        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip
-    return np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float), skip
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip, np.zeros(0)
+    return (np.array(pts), np.array(owner), np.array(normals), np.array(lengths, float), skip,
+            np.array(weights, float))
 
 
 #: An end's piece runs on along its gap's chord when within this angle of it (cosine, 10 degrees).
