@@ -20,8 +20,8 @@ Also reported: the planning time per view.
     python3 bench/bench_planning.py [SCENE ...]     (default: all six; e.g. turret)
     python3 bench/bench_planning.py --oracle SCENE  (the plan's picks against the best views
         of 60 scanned for real after each view: 30 the plan ranks highest, 30 at random)
-    python3 bench/bench_planning.py --true-greedy SCENE  (the bound of any one-view-at-a-time
-        plan: each next view the candidate adding most true coverage, all scanned for real;
+    python3 bench/bench_planning.py --true-greedy SCENE  (a plan one view at a time with exact
+        gains: each next view the candidate adding most true coverage, all scanned for real;
         about 10 minutes for the turret)
     python3 bench/bench_planning.py --means [SCENE ...]  (mean true coverage after 6, 8 and
         12 planned views over eight first views per scene, and each run's views to the target
@@ -158,8 +158,9 @@ def oracle(name, views=12, pool=30):
 
 
 def true_greedy(name):
-    """The bound of any plan one view at a time: from the planned runs' first view, each next
-    view the candidate that adds most true coverage (every candidate scanned for real)."""
+    """A plan one view at a time with exact gains, what the estimated gains aim at: from the
+    planned runs' first view, each next view the candidate that adds most true coverage
+    (every candidate scanned for real)."""
     solid, scene, planes, lo, centre, template = _setup(name)
     cands = [c for c in _candidates(centre, template) if c.pose.translation[2] >= lo[2]]
     ring = _best_ring(scene, planes, centre, template)
