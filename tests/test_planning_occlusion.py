@@ -80,3 +80,20 @@ def test_the_plan_survives_a_mesh_that_does_not_triangulate_and_a_skin_that_hide
     mesh_only = cv.plan_views(model, ring, n=3)
     assert hidden[0].gain > 0
     assert [(p.sensor.name, p.gain) for p in hidden] == [(p.sensor.name, p.gain) for p in mesh_only]
+
+
+def test_a_line_grazing_past_a_rim_is_free():
+    # a ledge (top face z = 10, its edge at x = 0) over a floor, seen from above: the map holds
+    # each bin's nearest with its neighbours', so the ledge's top reaches a bin (1.6 mm) past
+    # its edge; lines at the ledge's height just past the edge run through seen-empty space
+    scene = cv.Scene([("ledge", cv.box([-50, 0, 5], [100, 200, 10])), ("floor", cv.box([0, 0, -25], [300, 300, 10]))],
+                     [])
+    sensor = cv.planning.aimed_sensor(
+        cv.Sensor("t", cv.SphericalDevice(128, 128, (-10, 10), (-10, 10)), cv.Pose.identity()),
+        [0, 0, 300], [0, 0, 0], "down")
+    fmap = FreeSpaceMap.from_view(scene.scan_sensor(sensor))
+    box = (np.array([-100.0, -100, -30]), np.array([100.0, 100, 40]))
+    x = np.array([-3.0, -1.0, 1.75, 2.0, 3.0])
+    p = np.column_stack([x, np.zeros(5), np.full(5, 8.0)])  # 2 mm under the ledge's top, or beside it
+    out = blocked_by_skin(p, p + [0, 300, 0], [fmap], np.zeros(5), *box)
+    assert out.tolist() == [True, True, False, False, False]

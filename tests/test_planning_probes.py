@@ -4,7 +4,7 @@ its ends point along; inside a concavity's mouth, on its walls and floor."""
 import numpy as np
 
 import crossview as cv
-from crossview.planning.probes import gap_probes
+from crossview.planning.probes import _end_slopes, _end_tangents, gap_probes
 
 TEMPLATE = cv.Sensor("t", cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0)), cv.Pose.identity())
 
@@ -129,3 +129,25 @@ def test_a_probe_counts_within_the_candidates_own_max_incidence():
     assert np.all(at75 <= at85) and np.any(at75 < at85)  # (probes some candidates see at 75-85 degrees)
     with pytest.raises(cv.InputError, match="max_incidence: must lie strictly between 0 and 90"):
         cv.plan_views(model, ring, max_incidence=90)
+
+
+def test_a_far_side_on_a_tapering_surface_is_probed_facing_up_the_taper():
+    # a cone narrowing upward (radius 20 -> 10 over 20: dr/dz = -0.5) seen once from -y: the
+    # neighbouring planes' curves show the surface facing up, the cylinder's show it upright
+    def probed(top):
+        scene = cv.Scene([("c", cv.cone([0, 0, 0], [0, 0, 1], 20, 20, top))], [])
+        model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 8.0, 12.0, 2.0))
+        model.update(_view(scene, -90.0))
+        gaps = model.gaps()
+        assert sorted(g.plane for g in gaps) == [0, 1, 2]
+        return _end_slopes(model, gaps, _end_tangents(model, gaps)), gap_probes(model)
+
+    slopes, (pts, owner, normals, *_) = probed(10.0)
+    assert len(slopes) == 3
+    for tail, head in slopes.values():
+        assert -0.6 < tail < -0.35 and -0.6 < head < -0.35  # (an end lies short of the silhouette)
+    assert normals[:, 2].min() >= 0.0 and normals[:, 2].max() > 0.02
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    slopes, (pts, owner, normals, *_) = probed(20.0)
+    assert all(abs(s) < 0.01 for pair in slopes.values() for s in pair)
+    assert np.abs(normals[:, 2]).max() < 0.01

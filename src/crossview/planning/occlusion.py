@@ -7,12 +7,19 @@ along each of its beams at the range image's own resolution, between the planes 
 just behind such a surface (within a thin shell) is inside the material: a line of sight that
 crosses such a shell is blocked. Points far behind a surface are unknown, not solid (a view
 sees one side of a part; its far side may be empty), so only the shell counts.
+
+A map holds the nearest range of each bin *and its neighbours* (so that carving never claims
+free space a view did not see): at a rim its near surface reaches a bin past the edge, and a
+line of sight grazing past the rim, into a bore seen from its mouth, would cross that
+borrowed shell. The test undoes the spread first (each bin the farthest of its neighbours'
+stored values: a grey opening of the nearest ranges, never farther than a bin's own nearest).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy import ndimage
 
 from ..model.carving import MIN_COS, maps_state
 
@@ -47,8 +54,11 @@ def blocked_by_skin(points, targets, maps, skip, box_lo, box_hi) -> np.ndarray:
     if not len(P) or not maps:
         return np.zeros(len(P), bool)
     packed = maps_state(list(maps))  # (the database's layout: 18 numbers a map, its bins in one array)
-    meta, shapes, q = packed["free_meta"], packed["free_shape"], packed["free_q"]
+    meta, shapes = packed["free_meta"], packed["free_shape"]
     offsets = np.concatenate([[0], np.cumsum(shapes[:, 0] * shapes[:, 1])]).astype(np.int64)
+    # (65535, no evidence, is the largest value: a bin beside one holds none either, which
+    # undoes the spread into a silhouette's background too)
+    q = np.concatenate([ndimage.maximum_filter(m.q, size=3, mode="nearest").ravel() for m in maps])
     skip = np.ascontiguousarray(np.broadcast_to(np.asarray(skip, np.float64), (len(P),)))
     return _blocked(P, T, skip, np.asarray(box_lo, np.float64), np.asarray(box_hi, np.float64),
                     meta, shapes, offsets, q, SHELL_BINS)

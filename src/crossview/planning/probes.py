@@ -62,6 +62,7 @@ def gap_probes(model):
     gaps = model.gaps()
     mouth, depth = model.gap_depths() if gaps else (np.zeros(0, bool), np.zeros(0))
     tangents = _end_tangents(model, gaps)
+    slopes = _end_slopes(model, gaps, tangents)
     pts, owner, normals, lengths, chords, weights = [], [], [], [], [], []
     for g_i, g in enumerate(gaps):
         m = np.asarray(model.planes[g.plane].normal, float)
@@ -86,6 +87,7 @@ def gap_probes(model):
                 normals.append(nrm)
             continue
         weights.extend([0.2] * 5)
+        st, sh = slopes.get(g_i, (0.0, 0.0))
         if dt is None:
             for th in _ARC:
                 nrm = math.cos(th) * t + math.sin(th) * o
@@ -102,9 +104,15 @@ def gap_probes(model):
             vel = d00 * a + d10 * L * dt + d01 * b + d11 * L * dh
             nrm = np.cross(vel, m)
             nn = np.linalg.norm(nrm)
+            nrm = nrm / nn if nn > 0 else o
+            # the surface's tilt out of the plane, as its ends' neighbouring planes show it, for
+            # the stretches that run as those ends do (a bore's walls tilt, its floor need not)
+            tilt = ((1 - u) * st * max(float(nrm @ np.cross(dt, m)), 0.0)
+                    + u * sh * max(float(nrm @ np.cross(dh, m)), 0.0))
+            nrm = nrm - tilt * m
             pts.append(at)
             owner.append(g_i)
-            normals.append(nrm / nn if nn > 0 else o)
+            normals.append(nrm / np.linalg.norm(nrm))
     skip = np.array(chords, float)
     if not pts:
         return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), np.array(lengths, float), skip, np.zeros(0)
@@ -171,6 +179,77 @@ def _end_tangents(model, gaps) -> dict:
             dh = _direction(model.planes, k, curves[j].points2d, reach)
             if dt is not None and dh is not None:
                 out[g_i] = (-dt, dh)
+    return out
+
+
+#: A neighbouring plane's curve shows an end's tilt when it runs within this angle of the end
+#: (cosine; the fusion's SAME_WAY) and lies within this slope of it (the in-plane offset over
+#: the planes' distance: 80 degrees out of the plane).
+_TILT_SAME_WAY = 0.3
+_MAX_SLOPE = math.tan(math.radians(80.0))
+
+
+def _end_slopes(model, gaps, tangents) -> dict:
+    """{gap: (tail slope, head slope)}: how fast the surface at each end of a far side moves
+    out along its in-plane outward normal per unit along the plane's normal, from the nearest
+    stretch running the same way on the neighbouring planes (both: their mean; one: its own;
+    none: 0). The hidden surface's outward normal there is ``n - slope m`` (normalised): a
+    bore's wall near its crown, whose planes' walls close in toward the crown, faces down."""
+    out = {}
+    K = len(model.planes)
+    segs = {}
+
+    def segments(j):
+        if j not in segs:
+            a, b = [], []
+            for c in model[j]:
+                p = np.asarray(c.points2d, float)
+                if len(p) < 2:
+                    continue
+                q = np.vstack([p, p[:1]]) if c.closed else p
+                a.append(q[:-1])
+                b.append(q[1:])
+            if a:
+                A, B = np.vstack(a), np.vstack(b)
+                jj = np.full(len(A), j)
+                segs[j] = (A, B, model.planes.to_3d(jj, A), model.planes.to_3d(jj, B))
+            else:
+                segs[j] = None
+        return segs[j]
+
+    for g_i, (dt, dh) in tangents.items():
+        g = gaps[g_i]
+        k = g.plane
+        m = np.asarray(model.planes[k].normal, float)
+        ends = []
+        for point, d in ((np.asarray(g.start, float), dt), (np.asarray(g.end, float), dh)):
+            n = np.cross(d, m)
+            found = []
+            for j in (k - 1, k + 1):
+                if not 0 <= j < K or segments(j) is None:
+                    continue
+                _, _, A, B = segments(j)
+                AB = B - A
+                L2 = np.einsum("ij,ij->i", AB, AB)
+                ok = L2 > 0
+                ok[ok] &= (AB[ok] @ d) / np.sqrt(L2[ok]) >= _TILT_SAME_WAY
+                if not ok.any():
+                    continue
+                A_, AB_ = A[ok], AB[ok]
+                s = np.clip(np.einsum("ij,ij->i", point - A_, AB_) / L2[ok], 0.0, 1.0)
+                Q = A_ + s[:, None] * AB_
+                off = Q - point
+                dz = off @ m
+                flat = off - dz[:, None] * m
+                good = np.abs(dz) > 0
+                good[good] &= np.linalg.norm(flat[good], axis=1) <= _MAX_SLOPE * np.abs(dz[good])
+                if not good.any():
+                    continue
+                i = int(np.flatnonzero(good)[np.argmin(np.linalg.norm(off[good], axis=1))])
+                found.append(float(flat[i] @ n) / float(dz[i]))
+            ends.append(float(np.mean(found)) if found else 0.0)
+        if ends[0] or ends[1]:
+            out[g_i] = (ends[0], ends[1])
     return out
 
 
