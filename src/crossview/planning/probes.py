@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from ..model.pieces import SAME_WAY
+
 __all__ = ["gap_probes"]
 
 
@@ -54,6 +56,9 @@ def gap_probes(model):
       from the last quarter chord of its piece; tangents as long as the chord), facing the
       curve's outer side, a fifth of the contour each. A far side bulges out behind its
       silhouette; a gap from a slot's floor to its wall turns the corner between them.
+      Each end's slope out of the plane (:func:`_end_slopes`, from the neighbouring planes)
+      tilts the probes whose in-plane normals run as that end's: a bore's walls near its
+      crown face down, as the walls of the planes below close in toward the crown.
     - A gap whose pieces give no direction: the half circle over its chord on the outer side,
       each probe facing away from its centre.
     - Curves keep the material on their left seen from their plane's +normal m, so the outer
@@ -182,10 +187,9 @@ def _end_tangents(model, gaps) -> dict:
     return out
 
 
-#: A neighbouring plane's curve shows an end's tilt when it runs within this angle of the end
-#: (cosine; the fusion's SAME_WAY) and lies within this slope of it (the in-plane offset over
-#: the planes' distance: 80 degrees out of the plane).
-_TILT_SAME_WAY = 0.3
+#: A neighbouring plane's curve shows an end's tilt when it runs the same way as the end (the
+#: fusion's SAME_WAY cosine) and lies within this slope of it (the in-plane offset over the
+#: planes' distance: 80 degrees out of the plane).
 _MAX_SLOPE = math.tan(math.radians(80.0))
 
 
@@ -232,7 +236,7 @@ def _end_slopes(model, gaps, tangents) -> dict:
                 AB = B - A
                 L2 = np.einsum("ij,ij->i", AB, AB)
                 ok = L2 > 0
-                ok[ok] &= (AB[ok] @ d) / np.sqrt(L2[ok]) >= _TILT_SAME_WAY
+                ok[ok] &= (AB[ok] @ d) / np.sqrt(L2[ok]) >= SAME_WAY
                 if not ok.any():
                     continue
                 A_, AB_ = A[ok], AB[ok]
