@@ -161,3 +161,18 @@ def test_auto_models_a_scene_view_by_view(tmp_path, capsys):
                  "-q"]) == 0
     with ModelDatabase.open(tmp_path / "b.db", readonly=True) as db:
         assert db.view_count == 1
+
+
+def test_ties_go_to_the_candidate_facing_what_it_sees_most_squarely():
+    # a cylinder seen once from -y: from straight behind it (level) and from 45 degrees above
+    # that, a view sees all of the far side's probes alike; the level one faces them squarely
+    scene = cv.Scene([("c", cv.cylinder([0, 0, 0], [0, 0, 1], 20, 20))], [])
+    template = cv.Sensor("t", cv.SphericalDevice(256, 256, (-14.0, 14.0), (-14.0, 14.0)), cv.Pose.identity())
+    model = cv.CrossSectionModel(cv.ParallelPlanes.from_range([0, 0, 1], 10.0, 10.0, 1.0))
+    model.update(scene.scan_sensor(cv.ring_candidates([0, 0, 10], 300.0, 1, template, phase=-90)[0]))
+    above = cv.ring_candidates([0, 0, 10], 300.0, 1, template, elevation=45, phase=90)[0]
+    level = cv.ring_candidates([0, 0, 10], 300.0, 1, template, elevation=0, phase=90)[0]
+    alone = [cv.plan_views(model, [s])[0].gain for s in (above, level)]
+    assert alone[0] > 0 and alone[0] == alone[1]  # (a tie)
+    for order in ([above, level], [level, above]):
+        assert cv.plan_views(model, order)[0].sensor is level

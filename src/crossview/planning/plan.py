@@ -93,8 +93,11 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
     Returns
     -------
     list of PlannedView
-        Best first; ties go to the candidate listed first. Fewer than ``n`` when fewer
-        candidates are reachable; a gain of 0 when a candidate sees no gap.
+        Best first; ties go to the candidate that faces the probes it sees most squarely
+        (each probe's weight in its gap's length, times ``(cos i - cos max_incidence) /
+        (1 - cos max_incidence)`` at its incidence i), then to the one listed first. Fewer
+        than ``n`` when fewer candidates are reachable; a gain of 0 when a candidate sees no
+        gap.
 
     Notes
     -----
@@ -165,11 +168,27 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
     for rank in range(min(n, int(reach.sum()))):
         gain = (share * (left * lengths)[None, :]).sum(axis=1)
         gain[~reach | used] = -1.0
-        i = int(np.argmax(gain))  # (first of the best: ties go to the earlier candidate)
+        best = float(gain.max())
+        tied = np.flatnonzero(gain >= best - 1e-9 * max(1.0, best))
+        # ties (every candidate that sees all of a far side's probes, say) go to the candidate
+        # that faces what it sees most squarely, then to the one listed first
+        i = int(tied[0]) if len(tied) == 1 or best <= 0 else int(tied[np.argmax(
+            _squareness([cands[j] for j in tied], probes, outward, incidence[tied], seen[tied]) @ (
+                weights * (left * lengths)[owner]))])
         used[i] = True
         out.append(PlannedView(cands[i], float(max(gain[i], 0.0)), int((share[i] > 0).sum()), rank))
         left *= 1.0 - share[i]
     return out
+
+
+def _squareness(sensors, probes, normals, incidence, seen) -> np.ndarray:
+    """(S, P) float in [0, 1]: how squarely each sensor faces each probe it sees, 1 head on and
+    0 at its ``max_incidence`` (degrees, (S,)); 0 for the probes it does not see."""
+    c = np.array([s.pose.translation for s in sensors], float)
+    d = probes[None, :, :] - c[:, None, :]
+    cos = -np.einsum("spk,pk->sp", d / np.linalg.norm(d, axis=2, keepdims=True), normals)
+    cm = np.cos(np.radians(np.asarray(incidence, float)))[:, None]
+    return np.where(seen, np.clip((cos - cm) / (1.0 - cm), 0.0, 1.0), 0.0)
 
 
 def _occluder(model):
