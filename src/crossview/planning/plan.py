@@ -170,11 +170,12 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
         gain[~reach | used] = -1.0
         best = float(gain.max())
         tied = np.flatnonzero(gain >= best - 1e-9 * max(1.0, best))
-        # ties (every candidate that sees all of a far side's probes, say) go to the candidate
-        # that faces what it sees most squarely, then to the one listed first
-        i = int(tied[0]) if len(tied) == 1 or best <= 0 else int(tied[np.argmax(
-            _squareness([cands[j] for j in tied], probes, outward, incidence[tied], seen[tied]) @ (
-                weights * (left * lengths)[owner]))])
+        i = int(tied[0])
+        if len(tied) > 1 and best > 0:
+            # ties (every candidate that sees all of a far side's probes, say) go to the one
+            # that faces what it sees most squarely, then to the one listed first
+            square = _squareness([cands[j] for j in tied], probes, outward, incidence[tied], seen[tied])
+            i = int(tied[np.argmax(square @ (weights * (left * lengths)[owner]))])
         used[i] = True
         out.append(PlannedView(cands[i], float(max(gain[i], 0.0)), int((share[i] > 0).sum()), rank))
         left *= 1.0 - share[i]
