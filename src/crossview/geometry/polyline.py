@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["segment_distance", "signed_area"]
+__all__ = ["segment_distance", "segment_foot", "signed_area"]
+
+
+def segment_foot(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point of each segment ``a``-``b`` nearest to ``p``, row by row (all (N, D) arrays;
+    ``p`` may be one (D,) point)."""
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
+    return a + t[:, None] * ab
 
 
 def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points ``p`` to segments ``a``-``b``, row by row (all (N, D) arrays)."""
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1.0), 0, 1)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+    return np.linalg.norm(p - segment_foot(p, a, b), axis=1)
 
 
 def signed_area(pts: np.ndarray) -> float:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ..geometry.polyline import segment_foot
 from ..model.pieces import SAME_WAY
 
 __all__ = ["gap_probes"]
@@ -204,6 +205,7 @@ def _end_slopes(model, gaps, tangents) -> dict:
     segs = {}
 
     def segments(j):
+        """Plane j's curves as 3-D segments (A, B), or None."""
         if j not in segs:
             a, b = [], []
             for c in model[j]:
@@ -213,12 +215,8 @@ def _end_slopes(model, gaps, tangents) -> dict:
                 q = np.vstack([p, p[:1]]) if c.closed else p
                 a.append(q[:-1])
                 b.append(q[1:])
-            if a:
-                A, B = np.vstack(a), np.vstack(b)
-                jj = np.full(len(A), j)
-                segs[j] = (A, B, model.planes.to_3d(jj, A), model.planes.to_3d(jj, B))
-            else:
-                segs[j] = None
+            jj = np.full(sum(len(x) for x in a), j)
+            segs[j] = (model.planes.to_3d(jj, np.vstack(a)), model.planes.to_3d(jj, np.vstack(b))) if a else None
         return segs[j]
 
     for g_i, (dt, dh) in tangents.items():
@@ -232,17 +230,14 @@ def _end_slopes(model, gaps, tangents) -> dict:
             for j in (k - 1, k + 1):
                 if not 0 <= j < K or segments(j) is None:
                     continue
-                _, _, A, B = segments(j)
+                A, B = segments(j)
                 AB = B - A
                 L2 = np.einsum("ij,ij->i", AB, AB)
                 ok = L2 > 0
                 ok[ok] &= (AB[ok] @ d) / np.sqrt(L2[ok]) >= SAME_WAY
                 if not ok.any():
                     continue
-                A_, AB_ = A[ok], AB[ok]
-                s = np.clip(np.einsum("ij,ij->i", point - A_, AB_) / L2[ok], 0.0, 1.0)
-                Q = A_ + s[:, None] * AB_
-                off = Q - point
+                off = segment_foot(point, A[ok], B[ok]) - point
                 dz = off @ m
                 flat = off - dz[:, None] * m
                 good = np.abs(dz) > 0
