@@ -185,9 +185,7 @@ def plan_views(model, candidates, n: int = 1, standoff: float | None = None, flo
 def _squareness(sensors, probes, normals, incidence, seen) -> np.ndarray:
     """(S, P) float in [0, 1]: how squarely each sensor faces each probe it sees, 1 head on and
     0 at its ``max_incidence`` (degrees, (S,)); 0 for the probes it does not see."""
-    c = np.array([s.pose.translation for s in sensors], float)
-    d = probes[None, :, :] - c[:, None, :]
-    cos = -np.einsum("spk,pk->sp", d / np.linalg.norm(d, axis=2, keepdims=True), normals)
+    cos = np.array([_sight(s, probes, normals)[4] for s in sensors]).reshape(len(sensors), len(probes))
     cm = np.cos(np.radians(np.asarray(incidence, float)))[:, None]
     return np.where(seen, np.clip((cos - cm) / (1.0 - cm), 0.0, 1.0), 0.0)
 
@@ -205,17 +203,24 @@ def _occluder(model):
         return None
 
 
+def _sight(sensor, probes, normals) -> tuple:
+    """From one sensor to each probe: (centre (3,), offsets (P, 3), distances (P,), unit
+    directions (P, 3), and the cosine at which each probe's surface faces the sensor (P,))."""
+    c = np.asarray(sensor.pose.translation, float)
+    d = probes - c
+    dist = np.linalg.norm(d, axis=1)
+    u = d / dist[:, None]
+    return c, d, dist, u, -np.einsum("ij,ij->i", u, normals)
+
+
 def _visible(sensors, probes, normals, mesh, cos_max, maps=(), skip=None, box_lo=None, box_hi=None) -> np.ndarray:
     """(S, P) bool: probe p seen by sensor s (field, range, facing within ``cos_max[s]``, nothing
     measured between: neither the model's mesh nor, within the box, the skin any view measured)."""
     out = np.zeros((len(sensors), len(probes)), bool)
     origins, dirs, where, far = [], [], [], []
     for i, s in enumerate(sensors):
-        c = np.asarray(s.pose.translation, float)
-        d = probes - c
-        dist = np.linalg.norm(d, axis=1)
-        u = d / dist[:, None]
-        ok = (-np.einsum("ij,ij->i", u, normals)) >= cos_max[i]  # the probe's surface faces the sensor
+        c, d, dist, u, facing = _sight(s, probes, normals)
+        ok = facing >= cos_max[i]  # the probe's surface faces the sensor
         ok &= dist <= s.max_range
         ok &= _in_field(s.device, d @ np.asarray(s.pose.rotation, float))  # device frame: R^T (p - c)
         out[i] = ok
