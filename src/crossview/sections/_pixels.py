@@ -121,6 +121,8 @@ def candidate_indices(band, tile_mask, tile, r0, r1):
                     bb = band[i, j + 1]
                     bc = band[i + 1, j + 1]
                     bd = band[i + 1, j]
+                    if ba == bb and bb == bc and bc == bd:
+                        continue  # (most cells: one band, or no return at all; 2x faster tested first)
                     hi = max(max(ba, bb), max(bc, bd))
                     lo = min(min(ba if ba >= 0 else big, bb if bb >= 0 else big),
                              min(bc if bc >= 0 else big, bd if bd >= 0 else big))

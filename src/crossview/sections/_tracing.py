@@ -237,14 +237,6 @@ def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, sec_max, s
     pix = np.empty((m, 2))
     rng = np.empty(m)
     n0, n1, n2 = n[0], n[1], n[2]
-    A = np.empty(3)
-    Pp = np.empty(3)
-    Qq = np.empty(3)
-    B = np.empty(3)
-    k0 = np.empty(3)
-    k1 = np.empty(3)
-    k2 = np.empty(3)
-    k3 = np.empty(3)
     for q in range(m):
         i = rec[q, 0]
         j = rec[q, 1]
@@ -265,22 +257,24 @@ def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, sec_max, s
         dj = qj - pj
         rp = np.float64(r[pi, pj])
         rq = np.float64(r[qi, qj])
-        Pp[0], Pp[1], Pp[2] = rp * dx[pi, pj], rp * dy[pi, pj], rp * dz[pi, pj]
-        Qq[0], Qq[1], Qq[2] = rq * dx[qi, qj], rq * dy[qi, qj], rq * dz[qi, qj]
-        fp = n0 * Pp[0] + n1 * Pp[1] + n2 * Pp[2] + c0
-        fq = n0 * Qq[0] + n1 * Qq[1] + n2 * Qq[2] + c0
+        px, py, pz = rp * dx[pi, pj], rp * dy[pi, pj], rp * dz[pi, pj]
+        qx, qy, qz = rq * dx[qi, qj], rq * dy[qi, qj], rq * dz[qi, qj]
+        fp = n0 * px + n1 * py + n2 * pz + c0
+        fq = n0 * qx + n1 * qy + n2 * qz + c0
         lam = (L - fp) / (fq - fp) if fq != fp else 0.5
         lam = min(max(lam, 0.0), 1.0)
         ai, aj = pi - di, pj - dj
         bi, bj = qi + di, qj + dj
         # a-p and q-b usable: both samples returned, and no jump between them
         use_a = False
+        ra = 0.0
         if e < 4 and 0 <= ai < H and 0 <= aj < W:
             ra = np.float64(r[ai, aj])
             if ra > 0:
                 g = ang_h[ai, min(aj, pj)] if di == 0 else ang_v[min(ai, pi), aj]
                 use_a = not apart(r, dx, dy, dz, ai, aj, pi, pj, g, sec_max, slack)
         use_b = False
+        rb = 0.0
         if e < 4 and 0 <= bi < H and 0 <= bj < W:
             rb = np.float64(r[bi, bj])
             if rb > 0:
@@ -288,44 +282,62 @@ def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, sec_max, s
                 use_b = not apart(r, dx, dy, dz, qi, qj, bi, bj, g, sec_max, slack)
         t = lam
         if use_a or use_b:
+            ax = ay = az = bx = by = bz = 0.0
             if use_a:
-                A[0], A[1], A[2] = ra * dx[ai, aj], ra * dy[ai, aj], ra * dz[ai, aj]
+                ax, ay, az = ra * dx[ai, aj], ra * dy[ai, aj], ra * dz[ai, aj]
             if use_b:
-                B[0], B[1], B[2] = rb * dx[bi, bj], rb * dy[bi, bj], rb * dz[bi, bj]
-            for a in range(3):
-                k0[a] = Pp[a]
-                if use_a and use_b:  # Catmull-Rom through A, P, Q, B
-                    k1[a] = 0.5 * (Qq[a] - A[a])
-                    k2[a] = 0.5 * (2 * A[a] - 5 * Pp[a] + 4 * Qq[a] - B[a])
-                    k3[a] = 0.5 * (-A[a] + 3 * Pp[a] - 3 * Qq[a] + B[a])
-                elif use_a:  # parabola through A (t = -1), P (0), Q (1)
-                    k1[a] = 0.5 * (Qq[a] - A[a])
-                    k2[a] = 0.5 * (Qq[a] - 2 * Pp[a] + A[a])
-                    k3[a] = 0.0
-                else:  # parabola through P (0), Q (1), B (2)
-                    k1[a] = 0.5 * (-B[a] + 4 * Qq[a] - 3 * Pp[a])
-                    k2[a] = 0.5 * (B[a] - 2 * Qq[a] + Pp[a])
-                    k3[a] = 0.0
-            g0 = n0 * k0[0] + n1 * k0[1] + n2 * k0[2] + c0 - L
-            g1 = n0 * k1[0] + n1 * k1[1] + n2 * k1[2]
-            g2 = n0 * k2[0] + n1 * k2[1] + n2 * k2[2]
-            g3 = n0 * k3[0] + n1 * k3[1] + n2 * k3[2]
+                bx, by, bz = rb * dx[bi, bj], rb * dy[bi, bj], rb * dz[bi, bj]
+            # (scalars, not 3-vectors: about 10% of the pass)
+            if use_a and use_b:  # Catmull-Rom through A, P, Q, B
+                k1x, k1y, k1z = 0.5 * (qx - ax), 0.5 * (qy - ay), 0.5 * (qz - az)
+                k2x = 0.5 * (2 * ax - 5 * px + 4 * qx - bx)
+                k2y = 0.5 * (2 * ay - 5 * py + 4 * qy - by)
+                k2z = 0.5 * (2 * az - 5 * pz + 4 * qz - bz)
+                k3x = 0.5 * (-ax + 3 * px - 3 * qx + bx)
+                k3y = 0.5 * (-ay + 3 * py - 3 * qy + by)
+                k3z = 0.5 * (-az + 3 * pz - 3 * qz + bz)
+            elif use_a:  # parabola through A (t = -1), P (0), Q (1)
+                k1x, k1y, k1z = 0.5 * (qx - ax), 0.5 * (qy - ay), 0.5 * (qz - az)
+                k2x = 0.5 * (qx - 2 * px + ax)
+                k2y = 0.5 * (qy - 2 * py + ay)
+                k2z = 0.5 * (qz - 2 * pz + az)
+                k3x = k3y = k3z = 0.0
+            else:  # parabola through P (0), Q (1), B (2)
+                k1x = 0.5 * (-bx + 4 * qx - 3 * px)
+                k1y = 0.5 * (-by + 4 * qy - 3 * py)
+                k1z = 0.5 * (-bz + 4 * qz - 3 * pz)
+                k2x = 0.5 * (bx - 2 * qx + px)
+                k2y = 0.5 * (by - 2 * qy + py)
+                k2z = 0.5 * (bz - 2 * qz + pz)
+                k3x = k3y = k3z = 0.0
+            g0 = n0 * px + n1 * py + n2 * pz + c0 - L
+            g1 = n0 * k1x + n1 * k1y + n2 * k1z
+            g2 = n0 * k2x + n1 * k2y + n2 * k2z
+            g3 = n0 * k3x + n1 * k3y + n2 * k3z
             for _ in range(4):
                 fv = ((g3 * t + g2) * t + g1) * t + g0
                 dv = (3 * g3 * t + 2 * g2) * t + g1
                 if dv == 0.0:
                     break
-                t -= fv / dv
+                tn = t - fv / dv
+                if tn == t:  # converged: the iterations left would repeat this one exactly
+                    break
+                t = tn
             if 0.0 <= t <= 1.0 and abs(t - lam) < 0.5:
-                for a in range(3):
-                    pts[q, a] = ((k3[a] * t + k2[a]) * t + k1[a]) * t + k0[a]
+                x = ((k3x * t + k2x) * t + k1x) * t + px
+                y = ((k3y * t + k2y) * t + k1y) * t + py
+                z = ((k3z * t + k2z) * t + k1z) * t + pz
+                pts[q, 0] = x
+                pts[q, 1] = y
+                pts[q, 2] = z
                 pix[q, 0] = pi + t * di
                 pix[q, 1] = pj + t * dj
-                rng[q] = np.sqrt(pts[q, 0] ** 2 + pts[q, 1] ** 2 + pts[q, 2] ** 2)
+                rng[q] = np.sqrt(x ** 2 + y ** 2 + z ** 2)
                 continue
         # On the chord between the two samples: on the plane, since f is linear in the point.
-        for a in range(3):
-            pts[q, a] = (1.0 - lam) * Pp[a] + lam * Qq[a]
+        pts[q, 0] = (1.0 - lam) * px + lam * qx
+        pts[q, 1] = (1.0 - lam) * py + lam * qy
+        pts[q, 2] = (1.0 - lam) * pz + lam * qz
         pix[q, 0] = pi + lam * di
         pix[q, 1] = pj + lam * dj
         rng[q] = (1.0 - lam) * rp + lam * rq
