@@ -287,7 +287,7 @@ def _crossing_points(rec, r, dx, dy, dz, n, c0, levels, ang_h, ang_v, sec_max, s
                 ax, ay, az = ra * dx[ai, aj], ra * dy[ai, aj], ra * dz[ai, aj]
             if use_b:
                 bx, by, bz = rb * dx[bi, bj], rb * dy[bi, bj], rb * dz[bi, bj]
-            # (scalars, not 3-vectors: about 10% of the pass)
+            # (scalars, not 3-vectors: with the early stop below, about 10% of the pass)
             if use_a and use_b:  # Catmull-Rom through A, P, Q, B
                 k1x, k1y, k1z = 0.5 * (qx - ax), 0.5 * (qy - ay), 0.5 * (qz - az)
                 k2x = 0.5 * (2 * ax - 5 * px + 4 * qx - bx)
