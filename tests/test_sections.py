@@ -581,6 +581,33 @@ def test_level_split_halves_the_entries():
     assert ex._level_split(k0, counts, 1) is None  # one level cannot be split
 
 
+def test_candidate_cells_are_those_of_the_array_rule():
+    """The kernel's candidates (its shortcut past cells of one band included) are exactly the
+    cells the rule names: at most one corner without a return, and the valid corners' bands
+    differing; in marked tiles and the cell rows asked for, ascending."""
+    from crossview.sections import _pixels
+
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        H, W, tile = 37 + trial, 45 - trial, 8
+        band = rng.choice([-1, 0, 1, 2, 3], size=(H, W), p=[0.1, 0.6, 0.1, 0.1, 0.1]).astype(np.int32)
+        band[: H // 3] = 1  # a stretch of one band, the shortcut's case
+        band[H // 3: H // 3 + 3, : W // 2] = -1  # and one with no returns
+        TH, TW = -(-(H - 1) // tile), -(-(W - 1) // tile)
+        mask = rng.random((TH, TW)) < 0.7
+        r0, r1 = 2, H - 4
+        got = _pixels.candidate_indices(band, mask, tile, r0, r1)
+        a, b, c, d = band[:-1, :-1], band[:-1, 1:], band[1:, 1:], band[1:, :-1]
+        corners = np.stack([a, b, c, d])
+        valid = corners >= 0
+        hi = corners.max(axis=0)
+        lo = np.where(valid, corners, np.iinfo(np.int32).max).min(axis=0)
+        rule = ((~valid).sum(axis=0) <= 1) & (lo < hi)
+        ii, jj = np.meshgrid(np.arange(H - 1), np.arange(W - 1), indexing="ij")
+        rule &= mask[ii // tile, jj // tile] & (ii >= r0) & (ii < r1)
+        assert got.tolist() == np.flatnonzero(rule).tolist()
+
+
 def _count_points(view, planes, queue):
     s = cv.extract_sections(view, planes)
     queue.put(sum(len(c) for k in range(len(planes)) for c in s[k]))
