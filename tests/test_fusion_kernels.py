@@ -140,3 +140,45 @@ def test_a_stored_piece_keeps_the_vertices_douglas_peucker_keeps_at_a_quarter_of
     assert _dp_kept(pts, sig, -1.0, False, False, 12).tolist() == [-1]
     # a given tolerance is used as it is
     assert np.array_equal(_dp_kept(pts, sig, 0.05, False, True, 12), np.flatnonzero(_dp(pts, 0.05, True, 12)))
+
+
+def test_pieces_compacted_together_are_those_compacted_one_at_a_time():
+    from crossview.model.pieces import compact_pieces
+
+    rng = np.random.default_rng(7)
+    f16 = (np.float16, np.float64)
+    dropped = 0
+    for trial in range(40):
+        pieces = []
+        for _ in range(int(rng.integers(0, 12))):
+            n = int(rng.choice([2, 5, 8, 9, 13, 36, 37, 150, 400]))  # (8 and 36: the sizes at the limits)
+            pts = np.cumsum(rng.normal(0, 0.3, (n, 2)), axis=0)
+            sig = rng.uniform(0.01, 0.2, n) if rng.random() > 0.1 else np.zeros(n)  # (a tolerance of 0 keeps all)
+            # the dtypes a fusion hands over: fresh float64, float32 / float16 left from a stored piece
+            p = Piece(pts.astype(rng.choice([np.float32, np.float64])), rng.uniform(1, 100, n).astype(rng.choice(
+                [np.float32, np.float64])), rng.uniform(0.1, 1, n).astype(rng.choice(f16)), sig.astype(rng.choice(f16)),
+                bool(rng.random() < 0.4))
+            p.simplified = bool(rng.random() < 0.2)
+            pieces.append(p)
+        one = [q.copy() for q in pieces]
+        for q, p in zip(one, pieces):
+            q.simplified = p.simplified
+        together = [q.copy() for q in one]
+        for q, p in zip(together, pieces):
+            q.simplified = p.simplified
+        for q in one:
+            q.compact()
+        compact_pieces(together)
+        for a, b in zip(one, together):
+            for col in ("pts", "w", "fp", "sig"):
+                x, y = getattr(a, col), getattr(b, col)
+                assert x.dtype == y.dtype and x.flags.c_contiguous and y.flags.c_contiguous
+                assert x.tobytes() == y.tobytes(), (trial, col)
+            assert b.simplified == a.simplified
+        dropped += sum(len(b) < len(p) for b, p in zip(together, pieces))
+    assert dropped > 20  # (most long pieces lose vertices)
+    # stored pieces (float32) are left as they are
+    stored = Piece(np.zeros((20, 2), np.float32), np.ones(20, np.float32), np.ones(20, np.float16), np.ones(20, np.float16))
+    before = stored.pts
+    compact_pieces([stored, stored.copy()])
+    assert stored.pts is before

@@ -19,7 +19,7 @@ from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
 from .hidden import gap_depths
 from .observe import observations, range_sigma
-from .pieces import Piece, as_f64, merge_curve
+from .pieces import Piece, as_f64, compact_pieces, merge_curve
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
@@ -273,12 +273,14 @@ class CrossSectionModel:
                 fresh = self._changed(k)
                 pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces, fresh=fresh), fresh=fresh),
                                                 outside="keep", fresh=fresh)
-            # Loops keep the vertices that matter to a quarter of their position sigma.
-            self._pieces[k] = [p.compact() for p in pieces]
+            self._pieces[k] = pieces
             self._gaps.pop(k, None)
             return added, new_len
 
         results = [fuse_plane(k) for k in new_by_plane]
+        # Loops keep the vertices that matter to a quarter of their position sigma (all the
+        # view's planes at once: each plane's fusion reads its own pieces only).
+        compact_pieces([p for k in new_by_plane for p in self._pieces[k]])
         if hasattr(free, "result"):
             free = free.result()
         elif callable(free):
@@ -374,6 +376,7 @@ class CrossSectionModel:
         planes this view grew (default all); the others, uncut, were judged before."""
         changed = [self._changed(k) for k in range(len(self._pieces))]
         cut, removed = carve(self._pieces, self.planes, self._free, lambda k, p: changed[k](p))
+        tidied = []
         for k, ps in enumerate(self._pieces):
             if k not in cut and (all(p.closed for p in ps) or not any(p.closed for p in ps)):
                 continue
@@ -383,8 +386,10 @@ class CrossSectionModel:
             # an uncut plane's ends are as the fusion's joins just left them
             out = close_small_gaps(cut[k], fresh=fresh) if k in cut else ps
             out = absorb_alongside_loops(out, outside="splice", fresh=fresh)
-            self._pieces[k] = [q.compact() for q in out]
+            self._pieces[k] = out
+            tidied.append(k)
             self._gaps.pop(k, None)
+        compact_pieces([q for k in tidied for q in self._pieces[k]])
         return removed
 
     # -- access ---------------------------------------------------------------

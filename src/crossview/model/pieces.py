@@ -28,7 +28,7 @@ from numba import njit
 
 from ._kernels import merge_core, polyline_length
 
-__all__ = ["Piece", "merge_curve"]
+__all__ = ["Piece", "compact_pieces", "merge_curve"]
 
 #: Tangents of two observations of the same stretch agree at least this well (cosine).
 SAME_WAY = 0.3
@@ -289,6 +289,58 @@ def _connect(open_or_closed: list, new: Piece, runs, index_of) -> tuple[list, fl
 
 #: Points at each end of an open piece kept as measured (the merge judges ends by point counts).
 _END_KEEP = 4 * _END_SLACK
+
+
+def compact_pieces(pieces) -> None:
+    """:meth:`Piece.compact` (its default tolerance) for many pieces at once, in place: the
+    same arrays, bit for bit, from one kernel call and one conversion per column for them all.
+
+    Notes
+    -----
+    A view's fusion compacts a few hundred pieces of 100-200 points; one at a time, the
+    fancy indexing and the four dtype conversions of each took about twice the
+    simplification itself. The pieces' columns are stacked as float64 (exact for their
+    float32 and float16 values), simplified piece by piece by the kernel, gathered and
+    converted once, then copied out piece by piece (copies, not views of the stack: a loop
+    left untouched for many views would otherwise keep its view's whole stack alive).
+    """
+    todo = [p for p in pieces if not (p.pts.dtype == np.float32 and p.w.dtype == np.float32)]
+    if len(todo) < 2:
+        for p in todo:
+            p.compact()
+        return
+    starts = np.array([0, *itertools.accumulate(len(p) for p in todo)], np.int64)
+    pts = np.concatenate([p.pts for p in todo], dtype=np.float64)
+    w = np.concatenate([p.w for p in todo], dtype=np.float64)
+    fp = np.concatenate([p.fp for p in todo], dtype=np.float64)
+    sig = np.concatenate([p.sig for p in todo], dtype=np.float64)
+    closed = np.array([p.closed for p in todo], np.bool_)
+    simplify = np.array([not p.simplified and len(p) > (8 if p.closed else 3 * _END_KEEP) for p in todo], np.bool_)
+    keep = _dp_kept_many(pts, sig, starts, closed, simplify, _END_KEEP)
+    ends = np.zeros(len(todo) + 1, np.int64)
+    np.cumsum(np.add.reduceat(keep, starts[:-1], dtype=np.int64), out=ends[1:])
+    pts32, w32 = pts[keep].astype(np.float32), w[keep].astype(np.float32)
+    fp16, sig16 = fp[keep].astype(np.float16), sig[keep].astype(np.float16)
+    for p, a, b in zip(todo, ends[:-1].tolist(), ends[1:].tolist()):
+        p.pts, p.w, p.fp, p.sig = pts32[a:b].copy(), w32[a:b].copy(), fp16[a:b].copy(), sig16[a:b].copy()
+        p.simplified = True
+
+
+@njit(cache=True, nogil=True)
+def _dp_kept_many(pts, sig, starts, closed, simplify, end_keep):
+    """(N,) bool: the vertices of the stacked pieces (piece k at ``starts[k]:starts[k + 1]``)
+    that :meth:`Piece.compact` keeps: every one of a piece not to ``simplify``, else
+    Douglas-Peucker at a quarter of the median of its ``sig`` (every vertex kept when that is
+    not positive), as :func:`_dp_kept` does."""
+    keep = np.ones(pts.shape[0], np.bool_)
+    for k in range(closed.shape[0]):
+        if not simplify[k]:
+            continue
+        a, b = starts[k], starts[k + 1]
+        tol = 0.25 * np.median(sig[a:b])
+        if tol > 0:
+            keep[a:b] = _dp(pts[a:b], tol, closed[k], end_keep)
+    return keep
 
 
 @njit(cache=True, nogil=True)

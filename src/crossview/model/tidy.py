@@ -40,12 +40,15 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
     if len(out) < 2 or all(q.closed for q in out):
         return out  # (nothing open to be covered, or nothing to cover it)
     todo = list(_redundancy_candidates(out, _fresh_flags(out, fresh))[::-1])
+    reaches = None  # each piece's 3 sigma + 2 footprints, for the pieces as ``out`` holds them now
     while todo:
         a = int(todo.pop())
         p = out[a]
+        if reaches is None:
+            reaches = [3.0 * float(q.sig.max()) + 2.0 * float(q.fp.max()) if len(q) >= 2 else None for q in out]
         use = [b for b, q in enumerate(out) if b != a and len(q) >= 2]
         others = [out[b] for b in use]
-        reach = max(3.0 * float(q.sig.max()) + 2.0 * float(q.fp.max()) for q in others)
+        reach = max(reaches[b] for b in use)
         thresh = 3.0 * float(p.sig.max()) + 2.0 * float(p.fp.max()) + reach
         starts = np.array([0, *itertools.accumulate(len(q) for q in others)], np.int64)
         if not any_far(as_f64(p.pts), as_f64(np.concatenate([q.pts for q in others])), starts,
@@ -54,6 +57,7 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
             if grown == 0.0 and len(merged) == len(others):
                 out = merged  # p added nothing: it was redundant (and is folded in); all are copies
                 todo = list(_redundancy_candidates(out, [True] * len(out))[::-1])
+                reaches = None
             elif len(p) < ALONGSIDE_MIN_WAY and len(merged) > len(others) and grown < thresh:
                 # a fragment too short for its tangents to say which way it runs, beside the
                 # others all along, that the merge (which needs the tangents to agree) kept
@@ -61,6 +65,7 @@ def absorb_redundant(pieces: list, fresh=None) -> list:
                 # (left, the gaps would pair the others' ends through it)
                 out = [q for b, q in enumerate(out) if b != a]
                 todo = list(_redundancy_candidates(out, [True] * len(out))[::-1])
+                reaches = None
     return out
 
 
