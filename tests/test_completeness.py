@@ -88,3 +88,41 @@ def test_a_summary_keeps_the_completeness_of_its_own_view(seed_scene):
     alone.update(seed_views[0])
     assert first.completeness == pytest.approx(alone.completeness, abs=1e-12)
     assert first.completeness < model.completeness
+
+
+def test_the_depth_rays_stop_at_the_first_contour_within_the_box():
+    # the gaps' rays (crossview.model.hidden._to_wall, all of a plane's at once) against the
+    # rule written per ray: from mid + skip along the direction, to the first measured contour,
+    # at most the reach; within the box, 0 for a ray that lies outside it
+    from crossview.model.hidden import _to_wall
+
+    rng = np.random.default_rng(5)
+    walls = shapely.MultiLineString([np.cumsum(rng.normal(0, 1.0, (30, 2)), axis=0) + rng.uniform(-8, 8, 2)
+                                     for _ in range(6)])
+    box = shapely.box(-6, -5, 7, 6)
+    n = 400
+    mid = rng.uniform(-10, 10, (n, 2))
+    ang = rng.uniform(0, 2 * np.pi, n)
+    direction = np.column_stack([np.cos(ang), np.sin(ang)])
+    reach = rng.uniform(-1, 15, n)
+    skip = rng.uniform(0, 2, n)
+    for b in (box, None):
+        got = _to_wall(mid, direction, reach, skip, walls, b)
+        want = np.empty(n)
+        for g in range(n):
+            if reach[g] <= skip[g]:
+                want[g] = max(reach[g], 0.0)
+                continue
+            ray = shapely.LineString([mid[g] + skip[g] * direction[g], mid[g] + reach[g] * direction[g]])
+            far = reach[g]
+            if b is not None:
+                ends = shapely.get_coordinates(shapely.intersection(ray, b))
+                if not len(ends):
+                    want[g] = 0.0
+                    continue
+                far = np.max(np.hypot(*(ends - mid[g]).T))
+            hits = shapely.get_coordinates(shapely.intersection(ray, walls))
+            want[g] = min(far, np.min(np.hypot(*(hits - mid[g]).T))) if len(hits) else far
+        assert np.array_equal(got, want)
+        stopped = (got < np.maximum(reach, 0)) & (got > 0)
+        assert stopped.sum() > 50 and (got == 0).sum() > 20  # (rays meeting walls, and rays outside the box)

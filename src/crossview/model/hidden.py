@@ -117,30 +117,39 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     # and a far side's chord may cross the concavity it hides, from deep on one wall to the
     # mouth of the other, the hidden contour then lying on the material's side)
     across = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0))))
-    in_depth = np.array([_to_wall(mid[g], -outward[g], across, 2 * tol[g], walls, box) for g in range(len(pairs))])
+    in_depth = _to_wall(mid, -outward, np.full(len(pairs), across), 2 * tol, walls, box)
     # (and outward, too, the missing contour cannot run through a measured one)
-    out_depth = np.array([_to_wall(mid[g], outward[g], out_depth[g], 2 * tol[g], walls, None) for g in range(len(pairs))])
+    out_depth = _to_wall(mid, outward, out_depth, 2 * tol, walls, None)
     inward = mouth | (in_depth > out_depth)
     depth = np.where(inward, in_depth, out_depth)
     return mouth, _once(t, h, np.where(inward, -1.0, 1.0)[:, None] * outward, depth)
 
 
-def _to_wall(mid, direction, reach, skip, walls, box) -> float:
-    """Distance from ``mid`` along ``direction`` (unit) to the first measured contour beyond
-    ``skip``, at most ``reach`` (and within ``box`` when given)."""
-    if reach <= skip:
-        return max(reach, 0.0)
-    ray = shapely.LineString([mid + skip * direction, mid + reach * direction])
-    far = reach
+def _to_wall(mid, direction, reach, skip, walls, box) -> np.ndarray:
+    """(G,) distances from each ``mid`` (G, 2) along its ``direction`` (unit) to the first
+    measured contour beyond ``skip``, at most ``reach`` (and within ``box`` when given; 0 for
+    a ray that lies outside it). One vectorised GEOS call for all the gaps of a plane (a
+    call per gap was most of a real scan's completeness: 22 thousand of them for the
+    Buddha's fifteen views)."""
+    out = np.maximum(reach, 0.0)
+    go = np.flatnonzero(reach > skip)
+    if not len(go):
+        return out
+    m, d = mid[go], direction[go]
+    rays = shapely.linestrings(np.stack([m + skip[go, None] * d, m + reach[go, None] * d], axis=1))
+    far = reach[go].copy()
     if box is not None:
-        ends = shapely.get_coordinates(shapely.intersection(ray, box))
-        if not len(ends):
-            return 0.0
-        far = float(np.max(np.hypot(*(ends - mid).T)))
-    hits = shapely.get_coordinates(shapely.intersection(ray, walls))
+        ends, at = shapely.get_coordinates(shapely.intersection(rays, box), return_index=True)
+        inside = np.full(len(go), -np.inf)
+        np.maximum.at(inside, at, np.hypot(*(ends - m[at]).T))
+        far = np.where(np.isfinite(inside), inside, 0.0)  # (a ray outside the box: 0, whatever it meets)
+    hits, at = shapely.get_coordinates(shapely.intersection(rays, walls), return_index=True)
     if len(hits):
-        far = min(far, float(np.min(np.hypot(*(hits - mid).T))))
-    return far
+        first = np.full(len(go), np.inf)
+        np.minimum.at(first, at, np.hypot(*(hits - m[at]).T))
+        far = np.minimum(far, first)
+    out[go] = far
+    return out
 
 
 def _once(t, h, normal, depth) -> np.ndarray:
@@ -155,7 +164,9 @@ def _once(t, h, normal, depth) -> np.ndarray:
     rects = shapely.polygons(np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
                                        t[deep] + depth[deep, None] * normal[deep]], axis=1))
     a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
-    pairs = [(i, j) for i, j in zip(a, b) if i < j and shapely.intersection(rects[i], rects[j]).area > 0]
+    a, b = a[a < b], b[a < b]
+    overlap = shapely.area(shapely.intersection(rects[a], rects[b])) > 0
+    pairs = list(zip(a[overlap].tolist(), b[overlap].tolist()))
     group = np.arange(len(deep))
 
     def root(i):
