@@ -126,3 +126,40 @@ def test_the_depth_rays_stop_at_the_first_contour_within_the_box():
         assert np.array_equal(got, want)
         stopped = (got < np.maximum(reach, 0)) & (got > 0)
         assert stopped.sum() > 50 and (got == 0).sum() > 20  # (rays meeting walls, and rays outside the box)
+
+
+@pytest.mark.parametrize("n", [12, 60, 300])  # (300: beyond the array screen, the tree's branch)
+def test_overlapping_unseen_space_is_counted_once_by_its_deepest_gap(n):
+    from crossview.model import hidden
+
+    rng = np.random.default_rng(n)
+    t = rng.uniform(0, 40, (n, 2))
+    h = t + rng.normal(0, 3, (n, 2))
+    d = h - t
+    normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
+    depth = np.where(rng.random(n) < 0.15, 0.0, rng.uniform(0, 6, n))
+    depth[rng.integers(0, n, 3)] = 4.0  # (ties)
+    got = hidden._once(t, h, normal, depth)
+    # the rule: rectangles overlapping by some area, chained, form a group; its deepest gap (the
+    # first among equals) keeps its depth, the others count nothing
+    deep = np.flatnonzero(depth > 0)
+    rects = shapely.polygons(np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
+                                       t[deep] + depth[deep, None] * normal[deep]], axis=1))
+    group = list(range(len(deep)))
+
+    def root(i):
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for i in range(len(deep)):
+        for j in range(i + 1, len(deep)):
+            if shapely.intersection(rects[i], rects[j]).area > 0:
+                group[root(i)] = root(j)
+    want = depth.copy()
+    roots = np.array([root(i) for i in range(len(deep))])
+    for r in set(roots.tolist()):
+        members = deep[roots == r]
+        want[members[members != members[np.argmax(depth[members])]]] = 0.0
+    assert np.array_equal(got, want)
+    assert (got[deep] == 0).sum() > 0 and (got[deep] > 0).sum() > 1  # (groups of several, and several groups)

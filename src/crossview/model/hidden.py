@@ -28,11 +28,15 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+from scipy import sparse
+from scipy.sparse import csgraph
 
 __all__ = ["gap_depths", "hidden_lengths"]
 
 #: Samples along a far side's outward normal (its depth is resolved to a 64th of its cap).
 SAMPLES = 64
+#: Gaps of a plane up to which their rectangles' pairs are screened as arrays (beyond: a tree).
+_PAIRS_MAX = 256
 
 
 def hidden_lengths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> np.ndarray:
@@ -161,27 +165,27 @@ def _once(t, h, normal, depth) -> np.ndarray:
     deep = np.flatnonzero(depth > 0)
     if len(deep) < 2:
         return out
-    rects = shapely.polygons(np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
-                                       t[deep] + depth[deep, None] * normal[deep]], axis=1))
-    a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
-    a, b = a[a < b], b[a < b]
+    corners = np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
+                        t[deep] + depth[deep, None] * normal[deep]], axis=1)
+    rects = shapely.polygons(corners)
+    n = len(deep)
+    if n <= _PAIRS_MAX:
+        # the pairs whose boxes meet, all at once (an area of overlap needs them to)
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
+        a, b = np.triu_indices(n, 1)
+        meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+        a, b = a[meet], b[meet]
+    else:
+        a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
+        a, b = a[a < b], b[a < b]
     overlap = shapely.area(shapely.intersection(rects[a], rects[b])) > 0
-    pairs = list(zip(a[overlap].tolist(), b[overlap].tolist()))
-    group = np.arange(len(deep))
-
-    def root(i):
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-
-    for i, j in pairs:
-        group[root(i)] = root(j)
-    roots = np.array([root(i) for i in range(len(deep))])
-    for r in np.unique(roots):
-        members = deep[roots == r]
-        keep = members[np.argmax(depth[members])]
-        out[members[members != keep]] = 0.0
+    linked = sparse.coo_matrix((np.ones(int(overlap.sum())), (a[overlap], b[overlap])), shape=(n, n))
+    _, group = csgraph.connected_components(linked, directed=False)
+    # of each group, the deepest (the first listed among equals) keeps its depth
+    order = np.lexsort((np.arange(n), -depth[deep], group))
+    first = np.ones(n, bool)
+    first[1:] = group[order[1:]] != group[order[:-1]]
+    out[deep[order[~first]]] = 0.0
     return out
 
 
