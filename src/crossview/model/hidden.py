@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy import sparse
-from scipy.sparse import csgraph
 
 __all__ = ["gap_depths", "hidden_lengths"]
 
@@ -178,14 +176,27 @@ def _once(t, h, normal, depth) -> np.ndarray:
     else:
         a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
         a, b = a[a < b], b[a < b]
-    overlap = shapely.area(shapely.intersection(rects[a], rects[b])) > 0
-    linked = sparse.coo_matrix((np.ones(int(overlap.sum())), (a[overlap], b[overlap])), shape=(n, n))
-    _, group = csgraph.connected_components(linked, directed=False)
-    # of each group, the deepest (the first listed among equals) keeps its depth
-    order = np.lexsort((np.arange(n), -depth[deep], group))
-    first = np.ones(n, bool)
-    first[1:] = group[order[1:]] != group[order[:-1]]
-    out[deep[order[~first]]] = 0.0
+    # An area of overlap is an intersection of the interiors: GEOS's exact predicates, not an
+    # overlay per pair (the Buddha's fifteen views: 15 thousand overlays, a tenth of the
+    # completeness' time). A pair that only touches shares no area.
+    shapely.prepare(rects)
+    overlap = shapely.intersects(rects[a], rects[b]) & ~shapely.touches(rects[a], rects[b])
+    pairs = list(zip(a[overlap].tolist(), b[overlap].tolist()))
+    group = np.arange(n)
+
+    def root(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, j in pairs:
+        group[root(i)] = root(j)
+    roots = np.array([root(i) for i in range(n)])
+    for r in np.unique(roots):
+        members = deep[roots == r]
+        keep = members[np.argmax(depth[members])]
+        out[members[members != keep]] = 0.0
     return out
 
 
