@@ -46,7 +46,7 @@ def test_every_recorded_signature_reads_back_as_numba_types():
 
 def test_warm_up_shares_the_work_and_says_so(monkeypatch, capsys):
     cold = ["crossview.model._kernels:merge_core", "crossview.sections._tracing:trace_curves",
-            "crossview.model.pieces:_dp"]
+            "crossview.model.pieces:_dp_kept_many"]
     monkeypatch.setattr(_warmup, "_indexed", lambda key: key not in cold)
     started, compiled = [], []
 

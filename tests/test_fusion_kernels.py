@@ -122,7 +122,11 @@ def test_the_join_screen_is_its_array_definition():
 
 
 def test_a_stored_piece_keeps_the_vertices_douglas_peucker_keeps_at_a_quarter_of_its_median_sigma():
-    from crossview.model.pieces import _dp, _dp_kept, as_f64
+    from crossview.model.pieces import _dp, _dp_kept_many, as_f64
+
+    def kept(pts, sig, closed, tol=0.0, auto=True):
+        return np.flatnonzero(_dp_kept_many(pts, sig, np.array([0, len(pts)], np.int64), np.array([closed]),
+                                            np.ones(1, np.bool_), 12, tol, auto))
 
     rng = np.random.default_rng(3)
     dropped = 0
@@ -131,15 +135,20 @@ def test_a_stored_piece_keeps_the_vertices_douglas_peucker_keeps_at_a_quarter_of
             pts = as_f64(np.cumsum(rng.normal(0, 0.3, (int(rng.integers(30, 300)), 2)), axis=0))
             sig = as_f64(rng.uniform(0.01, 0.2, len(pts)))
             want = np.flatnonzero(_dp(pts, 0.25 * float(np.median(sig)), closed, 12))
-            got = _dp_kept(pts, sig, 0.0, True, closed, 12)
+            got = kept(pts, sig, closed)
             assert np.array_equal(got, want)
             dropped += len(got) < len(pts)
     assert dropped > 50  # (most of the walks drawn lose vertices)
-    # a tolerance that is not positive keeps every vertex (said as [-1])
-    assert _dp_kept(pts, as_f64(np.zeros(len(pts))), 0.0, True, False, 12).tolist() == [-1]
-    assert _dp_kept(pts, sig, -1.0, False, False, 12).tolist() == [-1]
+    # a tolerance that is not positive keeps every vertex
+    assert len(kept(pts, as_f64(np.zeros(len(pts))), False)) == len(pts)
+    assert len(kept(pts, sig, False, -1.0, False)) == len(pts)
     # a given tolerance is used as it is
-    assert np.array_equal(_dp_kept(pts, sig, 0.05, False, True, 12), np.flatnonzero(_dp(pts, 0.05, True, 12)))
+    assert np.array_equal(kept(pts, sig, True, 0.05, False), np.flatnonzero(_dp(pts, 0.05, True, 12)))
+    # a piece not to simplify keeps every vertex, beside one that is simplified
+    two = as_f64(np.vstack([pts, pts]))
+    both = _dp_kept_many(two, as_f64(np.concatenate([sig, sig])), np.array([0, len(pts), 2 * len(pts)], np.int64),
+                         np.array([False, False]), np.array([False, True]), 12, 0.0, True)
+    assert both[:len(pts)].all() and np.array_equal(np.flatnonzero(both[len(pts):]), kept(pts, sig, False))
 
 
 def test_pieces_compacted_together_are_those_compacted_one_at_a_time():

@@ -26,11 +26,8 @@ SIGNATURES = {
     'crossview.model.carving:_seen_through': [
         "(Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(uint16, 2, 'C', False, aligned=True))",
     ],
-    'crossview.model.pieces:_dp': [
-        "(Array(float64, 2, 'C', True, aligned=True), float64, bool, int64)",
-    ],
-    'crossview.model.pieces:_dp_kept': [
-        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), float64, bool, bool, int64)",
+    'crossview.model.pieces:_dp_kept_many': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), int64, float64, bool)",
     ],
     'crossview.model.tidy:_join_screen': [
         "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",

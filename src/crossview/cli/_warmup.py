@@ -27,13 +27,14 @@ from pathlib import Path
 #: Compile seconds of the costly kernels on the development machine (2026-12-16; the fusion's
 #: three newest measured 2026-12-21 and scaled by any_far's and _dp's times that day, 1.4x;
 #: the planner's _blocked measured 2026-12-22 at 1.3 s and scaled by any_far's, 1.5-1.9x), to
-#: share the work out evenly; the others count 0.4 s.
+#: pieces._dp_kept_many measured 2026-12-22 beside the _dp_kept it replaced, 1.25x; to share the
+#: work out evenly; the others count 0.4 s.
 _COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._kernels:merge_core": 6.0,
          "crossview.rbuffer._kernels:cull_beams": 3.0, "crossview.sections._pixels:find_active_cells": 1.9,
          "crossview.model._kernels:any_far": 1.3,
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,
-         "crossview.model._kernels:observation_weights": 0.6, "crossview.model.pieces:_dp": 0.6,
-         "crossview.model.pieces:_dp_kept": 1.5, "crossview.model._kernels:redundancy_candidates": 1.0,
+         "crossview.model._kernels:observation_weights": 0.6,
+         "crossview.model.pieces:_dp_kept_many": 2.0, "crossview.model._kernels:redundancy_candidates": 1.0,
          "crossview.model.tidy:_join_screen": 0.7, "crossview.planning.occlusion:_blocked": 0.8}
 
 

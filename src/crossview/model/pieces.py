@@ -76,10 +76,11 @@ class Piece:
             return self  # untouched since it was last compacted
         sig = self.sig
         if not self.simplified and len(pts) > (8 if self.closed else 3 * _END_KEEP):
-            # (a tolerance of 0 or less keeps every vertex: the kernel says so with [-1])
-            keep = _dp_kept(as_f64(pts), as_f64(sig), 0.0 if tolerance is None else float(tolerance),
-                            tolerance is None, self.closed, _END_KEEP)
-            if keep[0] >= 0:
+            # (a tolerance of 0 or less keeps every vertex)
+            keep = _dp_kept_many(as_f64(pts), as_f64(sig), np.array([0, len(pts)], np.int64),
+                                 np.array([self.closed]), np.ones(1, np.bool_), _END_KEEP,
+                                 0.0 if tolerance is None else float(tolerance), tolerance is None)
+            if not keep.all():
                 pts, w, fp, sig = pts[keep], w[keep], fp[keep], sig[keep]
         self.pts = np.ascontiguousarray(pts, np.float32)
         self.w = np.ascontiguousarray(w, np.float32)
@@ -316,7 +317,7 @@ def compact_pieces(pieces) -> None:
     sig = np.concatenate([p.sig for p in todo], dtype=np.float64)
     closed = np.array([p.closed for p in todo], np.bool_)
     simplify = np.array([not p.simplified and len(p) > (8 if p.closed else 3 * _END_KEEP) for p in todo], np.bool_)
-    keep = _dp_kept_many(pts, sig, starts, closed, simplify, _END_KEEP)
+    keep = _dp_kept_many(as_f64(pts), as_f64(sig), starts, closed, simplify, _END_KEEP, 0.0, True)
     ends = np.zeros(len(todo) + 1, np.int64)
     np.cumsum(np.add.reduceat(keep, starts[:-1], dtype=np.int64), out=ends[1:])
     pts32, w32 = pts[keep].astype(np.float32), w[keep].astype(np.float32)
@@ -327,32 +328,20 @@ def compact_pieces(pieces) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _dp_kept_many(pts, sig, starts, closed, simplify, end_keep):
+def _dp_kept_many(pts, sig, starts, closed, simplify, end_keep, tol, auto):
     """(N,) bool: the vertices of the stacked pieces (piece k at ``starts[k]:starts[k + 1]``)
-    that :meth:`Piece.compact` keeps: every one of a piece not to ``simplify``, else
-    Douglas-Peucker at a quarter of the median of its ``sig`` (every vertex kept when that is
-    not positive), as :func:`_dp_kept` does."""
+    that :meth:`Piece.compact` keeps: every one of a piece not to ``simplify``, else those
+    Douglas-Peucker keeps at ``tol``, or (``auto``) at a quarter of the median of the piece's
+    ``sig``; every vertex where that tolerance is not positive."""
     keep = np.ones(pts.shape[0], np.bool_)
     for k in range(closed.shape[0]):
         if not simplify[k]:
             continue
         a, b = starts[k], starts[k + 1]
-        tol = 0.25 * np.median(sig[a:b])
-        if tol > 0:
-            keep[a:b] = _dp(pts[a:b], tol, closed[k], end_keep)
+        t = 0.25 * np.median(sig[a:b]) if auto else tol
+        if t > 0:
+            keep[a:b] = _dp(pts[a:b], t, closed[k], end_keep)
     return keep
-
-
-@njit(cache=True, nogil=True)
-def _dp_kept(pts, sig, tol, auto, closed, end_keep):
-    """compact's vertices kept (ascending indices): Douglas-Peucker at ``tol``, or (``auto``)
-    at a quarter of the median of ``sig``; [-1] when that tolerance is not positive (every
-    vertex kept)."""
-    if auto:
-        tol = 0.25 * np.median(sig)
-    if not tol > 0:
-        return np.full(1, -1, np.int64)
-    return np.flatnonzero(_dp(pts, tol, closed, end_keep))
 
 
 @njit(cache=True, nogil=True)
