@@ -34,6 +34,30 @@ def test_the_seed_calls_no_kernel_signature_the_warm_up_lacks():
     assert len(both) >= 15
     lacking = {k: [s for s in used[k] if s not in SIGNATURES[k]] for k in both}
     assert {k: v for k, v in lacking.items() if v} == {}, "run python -m crossview.cli._warmup --record"
+    # and no kernel the seed calls from Python is left out of the record (only kernels that
+    # other kernels call, and that compile with them, may be missing from it)
+    inner = _called_by_kernels()
+    unrecorded = sorted(k for k in used if k not in SIGNATURES and k.split(":")[1] not in inner)
+    assert unrecorded == [], "run python -m crossview.cli._warmup --record"
+
+
+def _called_by_kernels() -> set:
+    """The names called inside some numba kernel's source in the package."""
+    import importlib
+    import inspect
+    import pkgutil
+    import re
+
+    import numba
+
+    names = set()
+    for info in pkgutil.walk_packages([str(ROOT / "src" / "crossview")], "crossview."):
+        if info.name.endswith("__main__"):
+            continue
+        for f in vars(importlib.import_module(info.name)).values():
+            if isinstance(f, numba.core.registry.CPUDispatcher):
+                names |= set(re.findall(r"(?<!def )\b(\w+)\(", inspect.getsource(f.py_func)))  # (not its own def)
+    return names
 
 
 def test_every_recorded_signature_reads_back_as_numba_types():
