@@ -254,8 +254,13 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
         seen |= maps[-1].seen_through(pts, tol)
         fresh = np.repeat(np.array([bool(changed(k, p)) for k, _, p in opened]), np.diff(offsets))
         if fresh.any():
+            # (the changed points picked out once, not once per map: with fifteen views the
+            # copies and the masked writes were most of the carving's time)
+            pf, tf = pts[fresh], tol[fresh]
+            seen_f = np.zeros(len(pf), bool)
             for fmap in maps[:-1]:
-                seen[fresh] |= fmap.seen_through(pts[fresh], tol[fresh])
+                seen_f |= fmap.seen_through(pf, tf)
+            seen[fresh] |= seen_f
     cuts = {}
     for j in np.flatnonzero(np.add.reduceat(seen, offsets[:-1])):  # only pieces with a seen point
         (k, i, p), a, b = opened[j], offsets[j], offsets[j + 1]
