@@ -46,6 +46,8 @@ def table_observations(table, planes, sensor, step: float, sigma_r: float) -> di
     sensor2d = planes.to_2d_all(np.asarray(sensor, float))[table.plane.astype(np.int64)]
     fp, sig, w, leaps = observation_weights(q, sensor2d, np.ascontiguousarray(table.columns["ranges"], np.float64),
                                             offsets, ~table.closed, float(step), float(sigma_r), _LEAP)
+    for a in (fp, sig, w):  # (read-only as the kernels take them: no view made per merge)
+        a.flags.writeable = False
     out: dict[int, list] = {}
     label = EndReason.label_of
     closed, plane, ends = table.closed.tolist(), table.plane.tolist(), table.ends.tolist()  # (scalar work)
