@@ -160,7 +160,7 @@ def test_pieces_compacted_together_are_those_compacted_one_at_a_time():
     for trial in range(40):
         pieces = []
         for _ in range(int(rng.integers(0, 12))):
-            n = int(rng.choice([2, 5, 8, 9, 13, 36, 37, 150, 400]))  # (8 and 36: the sizes at the limits)
+            n = int(rng.choice([0, 1, 2, 5, 8, 9, 13, 36, 37, 150, 400]))  # (8 and 36: the sizes at the limits)
             pts = np.cumsum(rng.normal(0, 0.3, (n, 2)), axis=0)
             sig = rng.uniform(0.01, 0.2, n) if rng.random() > 0.1 else np.zeros(n)  # (a tolerance of 0 keeps all)
             # the dtypes a fusion hands over: fresh float64, float32 / float16 left from a stored piece

@@ -318,8 +318,9 @@ def compact_pieces(pieces) -> None:
     closed = np.array([p.closed for p in todo], np.bool_)
     simplify = np.array([not p.simplified and len(p) > (8 if p.closed else 3 * _END_KEEP) for p in todo], np.bool_)
     keep = _dp_kept_many(as_f64(pts), as_f64(sig), starts, closed, simplify, _END_KEEP, 0.0, True)
-    ends = np.zeros(len(todo) + 1, np.int64)
-    np.cumsum(np.add.reduceat(keep, starts[:-1], dtype=np.int64), out=ends[1:])
+    kept = np.zeros(len(keep) + 1, np.int64)
+    np.cumsum(keep, out=kept[1:])
+    ends = kept[starts]  # (where each piece's kept vertices start: an empty piece keeps none)
     pts32, w32 = pts[keep].astype(np.float32), w[keep].astype(np.float32)
     fp16, sig16 = fp[keep].astype(np.float16), sig[keep].astype(np.float16)
     for p, a, b in zip(todo, ends[:-1].tolist(), ends[1:].tolist()):
