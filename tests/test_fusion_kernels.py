@@ -151,7 +151,27 @@ def test_a_stored_piece_keeps_the_vertices_douglas_peucker_keeps_at_a_quarter_of
     assert both[:len(pts)].all() and np.array_equal(np.flatnonzero(both[len(pts):]), kept(pts, sig, False))
 
 
-def test_pieces_compacted_together_are_those_compacted_one_at_a_time():
+def _compacted_by_the_rule(p):
+    """(pts, w, fp, sig, simplified) of piece ``p`` stored as the rule says, one piece at a
+    time: untouched when already stored (float32 points and weights); else, unless simplified
+    before or too short (8 points for a loop, 36 for an open piece), Douglas-Peucker at a
+    quarter of its median sigma (every vertex where that is not positive); then float32
+    points and weights, float16 footprints and sigmas."""
+    from crossview.model.pieces import _dp, as_f64
+
+    if p.pts.dtype == np.float32 and p.w.dtype == np.float32:
+        return p.pts, p.w, p.fp, p.sig, p.simplified
+    pts, w, fp, sig = p.pts, p.w, p.fp, p.sig
+    if not p.simplified and len(pts) > (8 if p.closed else 36):
+        tol = 0.25 * float(np.median(np.asarray(sig, np.float64)))
+        if tol > 0:
+            keep = np.flatnonzero(_dp(as_f64(pts), tol, p.closed, 12))
+            pts, w, fp, sig = pts[keep], w[keep], fp[keep], sig[keep]
+    return (np.ascontiguousarray(pts, np.float32), np.ascontiguousarray(w, np.float32),
+            np.ascontiguousarray(fp, np.float16), np.ascontiguousarray(sig, np.float16), True)
+
+
+def test_pieces_compacted_together_are_each_compacted_by_the_rule():
     from crossview.model.pieces import compact_pieces
 
     rng = np.random.default_rng(7)
@@ -169,23 +189,26 @@ def test_pieces_compacted_together_are_those_compacted_one_at_a_time():
                 bool(rng.random() < 0.4))
             p.simplified = bool(rng.random() < 0.2)
             pieces.append(p)
-        one = [q.copy() for q in pieces]
-        for q, p in zip(one, pieces):
-            q.simplified = p.simplified
-        together = [q.copy() for q in one]
+        want = [_compacted_by_the_rule(q) for q in pieces]
+        together = [q.copy() for q in pieces]
         for q, p in zip(together, pieces):
             q.simplified = p.simplified
-        for q in one:
-            q.compact()
         compact_pieces(together)
-        for a, b in zip(one, together):
-            for col in ("pts", "w", "fp", "sig"):
-                x, y = getattr(a, col), getattr(b, col)
-                assert x.dtype == y.dtype and x.flags.c_contiguous and y.flags.c_contiguous
+        for a, b in zip(want, together):
+            for x, y, col in zip(a, (b.pts, b.w, b.fp, b.sig), ("pts", "w", "fp", "sig")):
+                assert x.dtype == y.dtype and y.flags.c_contiguous
                 assert x.tobytes() == y.tobytes(), (trial, col)
-            assert b.simplified == a.simplified
+            assert b.simplified == a[4]
         dropped += sum(len(b) < len(p) for b, p in zip(together, pieces))
     assert dropped > 20  # (most long pieces lose vertices)
+    # one piece with a tolerance of its own (Piece.compact): Douglas-Peucker at that tolerance
+    from crossview.model.pieces import _dp, as_f64
+
+    pts = np.cumsum(rng.normal(0, 0.3, (200, 2)), axis=0)
+    piece = Piece(pts, np.ones(200), np.full(200, 0.5), np.full(200, 0.1), False).compact(0.2)
+    keep = np.flatnonzero(_dp(as_f64(pts), 0.2, False, 12))
+    assert 12 < len(keep) < 200 and piece.pts.tobytes() == pts[keep].astype(np.float32).tobytes()
+    assert piece.fp.dtype == np.float16 and piece.simplified
     # stored pieces (float32) are left as they are
     stored = Piece(np.zeros((20, 2), np.float32), np.ones(20, np.float32), np.ones(20, np.float16), np.ones(20, np.float16))
     before = stored.pts

@@ -71,22 +71,7 @@ class Piece:
         quarter of the median position sigma) of the polyline through the others
         (Douglas-Peucker; an open piece keeps its end points as measured). A piece simplified
         before and only folded since (no new vertices) is not simplified again."""
-        pts, w, fp = self.pts, self.w, self.fp
-        if pts.dtype == np.float32 and w.dtype == np.float32:
-            return self  # untouched since it was last compacted
-        sig = self.sig
-        if not self.simplified and len(pts) > (8 if self.closed else 3 * _END_KEEP):
-            # (a tolerance of 0 or less keeps every vertex)
-            keep = _dp_kept_many(as_f64(pts), as_f64(sig), np.array([0, len(pts)], np.int64),
-                                 np.array([self.closed]), np.ones(1, np.bool_), _END_KEEP,
-                                 0.0 if tolerance is None else float(tolerance), tolerance is None)
-            if not keep.all():
-                pts, w, fp, sig = pts[keep], w[keep], fp[keep], sig[keep]
-        self.pts = np.ascontiguousarray(pts, np.float32)
-        self.w = np.ascontiguousarray(w, np.float32)
-        self.fp = np.ascontiguousarray(fp, np.float16)
-        self.sig = np.ascontiguousarray(sig, np.float16)
-        self.simplified = True
+        compact_pieces([self], tolerance)
         return self
 
     def __len__(self):
@@ -292,9 +277,9 @@ def _connect(open_or_closed: list, new: Piece, runs, index_of) -> tuple[list, fl
 _END_KEEP = 4 * _END_SLACK
 
 
-def compact_pieces(pieces) -> None:
-    """:meth:`Piece.compact` (its default tolerance) for many pieces at once, in place: the
-    same arrays, bit for bit, from one kernel call and one conversion per column for them all.
+def compact_pieces(pieces, tolerance: float | None = None) -> None:
+    """:meth:`Piece.compact` for many pieces at once, in place: one kernel call and one
+    conversion per column for them all (``tolerance`` as compact takes it).
 
     Notes
     -----
@@ -305,10 +290,9 @@ def compact_pieces(pieces) -> None:
     converted once, then copied out piece by piece (copies, not views of the stack: a loop
     left untouched for many views would otherwise keep its view's whole stack alive).
     """
+    # (a piece stored since it was last compacted is left as it is)
     todo = [p for p in pieces if not (p.pts.dtype == np.float32 and p.w.dtype == np.float32)]
-    if len(todo) < 2:
-        for p in todo:
-            p.compact()
+    if not todo:
         return
     starts = np.array([0, *itertools.accumulate(len(p) for p in todo)], np.int64)
     pts = np.concatenate([p.pts for p in todo], dtype=np.float64)
@@ -317,7 +301,9 @@ def compact_pieces(pieces) -> None:
     sig = np.concatenate([p.sig for p in todo], dtype=np.float64)
     closed = np.array([p.closed for p in todo], np.bool_)
     simplify = np.array([not p.simplified and len(p) > (8 if p.closed else 3 * _END_KEEP) for p in todo], np.bool_)
-    keep = _dp_kept_many(as_f64(pts), as_f64(sig), starts, closed, simplify, _END_KEEP, 0.0, True)
+    # (a tolerance of 0 or less keeps every vertex)
+    keep = _dp_kept_many(as_f64(pts), as_f64(sig), starts, closed, simplify, _END_KEEP,
+                         0.0 if tolerance is None else float(tolerance), tolerance is None)
     kept = np.zeros(len(keep) + 1, np.int64)
     np.cumsum(keep, out=kept[1:])
     ends = kept[starts]  # (where each piece's kept vertices start: an empty piece keeps none)
