@@ -307,8 +307,10 @@ def compact_pieces(pieces, tolerance: float | None = None) -> None:
     kept = np.zeros(len(keep) + 1, np.int64)
     np.cumsum(keep, out=kept[1:])
     ends = kept[starts]  # (where each piece's kept vertices start: an empty piece keeps none)
-    pts32, w32 = pts[keep].astype(np.float32), w[keep].astype(np.float32)
-    fp16, sig16 = fp[keep].astype(np.float16), sig[keep].astype(np.float16)
+    # (compress, not a[keep]: numpy's boolean indexing branches on every flag, and the
+    # simplification's flags follow no pattern; compress gathers the same values 5-10x sooner)
+    pts32, w32 = pts.compress(keep, axis=0).astype(np.float32), w.compress(keep).astype(np.float32)
+    fp16, sig16 = fp.compress(keep).astype(np.float16), sig.compress(keep).astype(np.float16)
     for p, a, b in zip(todo, ends[:-1].tolist(), ends[1:].tolist()):
         p.pts, p.w, p.fp, p.sig = pts32[a:b].copy(), w32[a:b].copy(), fp16[a:b].copy(), sig16[a:b].copy()
         p.simplified = True
