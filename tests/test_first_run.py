@@ -69,7 +69,7 @@ def test_every_recorded_signature_reads_back_as_numba_types():
 
 
 def test_warm_up_shares_the_work_and_says_so(monkeypatch, capsys):
-    cold = ["crossview.model._kernels:merge_core", "crossview.sections._tracing:trace_curves",
+    cold = ["crossview.model._merge_walk:merge_view", "crossview.sections._tracing:trace_curves",
             "crossview.model.pieces:_dp_kept_many"]
     monkeypatch.setattr(_warmup, "_indexed", lambda key: key not in cold)
     started, compiled = [], []
@@ -90,7 +90,7 @@ def test_warm_up_shares_the_work_and_says_so(monkeypatch, capsys):
     assert err[0].startswith("crossview: first run: compiling 3 numeric kernels on 2 cores") and "compiled in" in err[1]
     # the two longest apart, each process a share; every cold kernel once
     assert sorted(started[0] + compiled[0]) == sorted(cold)
-    assert {"crossview.sections._tracing:trace_curves", "crossview.model._kernels:merge_core"} - set(compiled[0]) != set()
+    assert {"crossview.sections._tracing:trace_curves", "crossview.model._merge_walk:merge_view"} - set(compiled[0]) != set()
     monkeypatch.setenv("CROSSVIEW_WARMUP", "0")
     started.clear()
     assert _warmup.ensure() == 0.0 and started == []

@@ -214,3 +214,74 @@ def test_pieces_compacted_together_are_each_compacted_by_the_rule():
     before = stored.pts
     compact_pieces([stored, stored.copy()])
     assert stored.pts is before
+
+
+def _same_pieces(a, b):
+    assert len(a) == len(b)
+    for p, q in zip(a, b):
+        assert (p.closed, p.head, p.tail) == (q.closed, q.head, q.tail)
+        for col in ("pts", "w", "fp", "sig"):
+            assert np.array_equal(np.asarray(getattr(p, col), np.float64), np.asarray(getattr(q, col), np.float64)), col
+
+
+def test_a_views_planes_merged_in_one_call_are_those_merged_one_curve_at_a_time():
+    """merge_view keeps each plane's pieces apart and re-stacks them between a plane's curves:
+    its result on every plane of a real view (several curves on some planes, a plane whose one
+    piece has one point, a plane with no pieces and two curves) is that of merge_curve called
+    curve after curve."""
+    from pathlib import Path
+
+    import crossview as cv
+    from crossview.model.observe import observations, range_sigma
+    from crossview.model.pieces import merge_curve, merge_view
+
+    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
+    planes = cv.parse_planes("z:1:59:2")
+    views = scene.scan()
+    model = cv.CrossSectionModel(planes)
+    model.update(views[0])
+    v = views[1]
+    new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+    several = [k for k, ns in new.items() if len(ns) >= 2]
+    assert several, "the test needs a plane with several new curves"
+    have = {k: list(model._pieces[k]) for k in new}
+    lone, empty = sorted(new)[:2]
+    have[lone] = [Piece(np.array([[1.0, 2.0]]), np.ones(1), np.ones(1), np.ones(1))] + have[lone]
+    have[empty] = []
+    extra = Piece(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), np.ones(3), np.ones(3) * 0.1)
+    new[empty] = list(new[empty]) + [extra]
+    together = merge_view({k: [p.copy() for p in ps] for k, ps in have.items()}, new)
+    for k in new:
+        pieces, length = [p.copy() for p in have[k]], 0.0
+        for q in new[k]:
+            pieces, grown = merge_curve(pieces, q)
+            length += grown
+        _same_pieces(together[k][0], pieces)
+        assert together[k][1] == length
+    assert list(together) == list(new)
+
+
+def test_the_merge_keeps_untouched_pieces_and_folds_into_the_touched_ones_in_place():
+    """What the fusion tells changed pieces by: a piece no overlap reaches is returned as it was
+    (the same object and arrays), one an overlap folds into is the same object with new points,
+    and a curve touching nothing is a new piece beside them."""
+    from crossview.model.pieces import merge_view
+
+    def line(y, x0, x1, n=40):
+        x = np.linspace(x0, x1, n)
+        return Piece(np.column_stack([x, np.full(n, y)]).astype(np.float32), np.full(n, 400.0, np.float32),
+                     np.full(n, 0.05, np.float16), np.full(n, 0.05, np.float16), head="jump", tail="jump")
+
+    far, near = line(0.0, 0.0, 10.0), line(5.0, 0.0, 10.0)
+    far_pts, near_pts = far.pts, near.pts
+    seen_again = Piece(np.column_stack([np.linspace(2.0, 8.0, 30), np.full(30, 5.01)]), np.full(30, 400.0),
+                       np.full(30, 0.05), np.full(30, 0.05))
+    elsewhere = Piece(np.column_stack([np.linspace(0.0, 10.0, 30), np.full(30, 20.0)]), np.full(30, 400.0),
+                      np.full(30, 0.05), np.full(30, 0.05))
+    (pieces, length), = merge_view({3: [far, near]}, {3: [seen_again, elsewhere]}).values()
+    assert pieces[0] is far and pieces[0].pts is far_pts
+    assert pieces[1] is near and pieces[1].pts is not near_pts
+    assert np.all(np.abs(pieces[1].pts[10:30, 1] - 5.0) > 0)  # (folded towards y = 5.01)
+    assert len(pieces) == 3 and pieces[2] is not elsewhere
+    assert np.array_equal(pieces[2].pts, elsewhere.pts)
+    assert length == pytest.approx(10.0)

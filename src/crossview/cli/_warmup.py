@@ -27,9 +27,10 @@ from pathlib import Path
 #: Compile seconds of the costly kernels on the development machine (2026-12-16; the fusion's
 #: three newest measured 2026-12-21 and scaled by any_far's and _dp's times that day, 1.4x;
 #: the planner's _blocked measured 2026-12-22 at 1.3 s and scaled by any_far's, 1.5-1.9x), to
-#: pieces._dp_kept_many measured 2026-12-22 beside the _dp_kept it replaced, 1.25x; to share the
-#: work out evenly; the others count 0.4 s.
-_COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._kernels:merge_core": 6.0,
+#: pieces._dp_kept_many measured 2026-12-22 beside the _dp_kept it replaced, 1.25x; the merge's
+#: _merge_walk.merge_view, which compiles merge_core inside it, 2026-12-24 at 14.8 s beside
+#: merge_core's 5.1-6.0 s; to share the work out evenly; the others count 0.4 s.
+_COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._merge_walk:merge_view": 15.0,
          "crossview.rbuffer._kernels:cull_beams": 3.0, "crossview.sections._pixels:find_active_cells": 1.9,
          "crossview.model._kernels:any_far": 1.3,
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,

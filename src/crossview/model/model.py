@@ -19,7 +19,7 @@ from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
 from .hidden import gap_depths
 from .observe import observations, range_sigma
-from .pieces import Piece, as_f64, compact_pieces, merge_curve
+from .pieces import Piece, as_f64, compact_pieces, merge_view
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
 
 __all__ = ["CrossSectionModel", "Gap", "UpdateSummary"]
@@ -255,19 +255,16 @@ class CrossSectionModel:
         gaps_before = self._open_count()
         grew = set()  # planes whose pieces this view extended, joined or added to
 
+        before = {k: [id(p) for p in self._pieces[k]] for k in new_by_plane}
+        merged = merge_view({k: self._pieces[k] for k in new_by_plane}, new_by_plane)
+
         def fuse_plane(k):
-            pieces = self._pieces[k]
-            before = [id(p) for p in pieces]
-            added, new_len = 0, 0.0
-            buffer = {}
-            for new in new_by_plane[k]:
-                pieces, grown = merge_curve(pieces, new, buffer)
-                new_len += grown
-                added += len(new)
+            pieces, new_len = merged[k]
+            added = sum(len(new) for new in new_by_plane[k])
             # A view that only saw again what the plane holds (every new point within the
             # tolerance band of a piece) averaged points in place: no piece grew, joined or
             # appeared, and the tidy rules, which judge ends and extents, have nothing new.
-            if new_len > 0 or [id(p) for p in pieces] != before:
+            if new_len > 0 or [id(p) for p in pieces] != before[k]:
                 grew.add(k)
                 # fragments outside a loop wait for the views' free space (spliced after carving)
                 fresh = self._changed(k)

@@ -21,14 +21,14 @@ Merging a new observation (a curve from one view) into a plane:
 from __future__ import annotations
 
 import itertools
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ._kernels import merge_core, polyline_length
+from ._kernels import polyline_length
+from ._merge_walk import merge_view as _merge_view
 
-__all__ = ["Piece", "compact_pieces", "merge_curve"]
+__all__ = ["Piece", "compact_pieces", "merge_curve", "merge_view"]
 
 #: Tangents of two observations of the same stretch agree at least this well (cosine).
 SAME_WAY = 0.3
@@ -115,11 +115,8 @@ def concat_pieces(parts, closed=False):
     return Piece(pts, w, fp, sig, closed, parts[0].head if not closed else "", parts[-1].tail if not closed else "")
 
 
-def merge_curve(pieces: list, new: Piece, buffer: dict | None = None) -> tuple[list, float]:
+def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     """Merge one new observation into a plane's pieces.
-
-    ``buffer`` (a dict the caller keeps for one plane over consecutive merges) lets a merge
-    reuse the previous one's concatenated arrays when that merge only folded points in.
 
     Returns
     -------
@@ -130,147 +127,90 @@ def merge_curve(pieces: list, new: Piece, buffer: dict | None = None) -> tuple[l
 
     Notes
     -----
-    The steps: the pieces stacked as one array each (:func:`_stacked`); the kernel classifies
-    the new points, cuts them into runs and folds the overlapping ones in
-    (:func:`~crossview.model._kernels.merge_core`); the pieces folded into take the folded
-    arrays (and only they: the others keep theirs, so the model can tell what a view
-    touched); then the runs are walked, free runs extending, joining or closing pieces or
-    standing alone (:func:`_connect`).
+    :func:`merge_view` of one plane and one curve: the pieces stacked, the new points
+    classified and their overlaps folded in
+    (:func:`~crossview.model._kernels.merge_core`), then its runs walked, free runs
+    extending, joining or closing pieces or standing alone
+    (:func:`~crossview.model._merge_walk.merge_view`).
     """
-    open_or_closed = [p for p in pieces if len(p) >= 2]
-    if not open_or_closed:
-        return [new], new.length
-    st = _stacked(open_or_closed, buffer)
-    runs, index_of = merge_core(as_f64(new.pts), as_f64(new.w), as_f64(new.fp), as_f64(new.sig), st.pts, st.w, st.fp,
-                                st.sig, st.starts, st.closed, SAME_WAY, _MIN_RUN, _END_SLACK)
-    # (a curve has a few runs: a set of their pieces, not np.unique's sort of a masked copy,
-    # 6 us of the 70 a merge takes)
-    for k in sorted({k for is_ov, k, _, _ in runs.tolist() if is_ov == 1}):
-        p = open_or_closed[k]
-        a, b = st.starts[k], st.starts[k + 1]
-        p.pts, p.w, p.sig = st.pts[a:b], st.w[a:b], st.sig[a:b]
-    if buffer is not None:
-        buffer.pop("arrays", None)
-    if len(runs) == 1 and runs[0, 0] == 1:
-        # all of it seen before, along one piece: folded in, nothing to connect (most curves of
-        # a view that sees again what earlier views saw)
-        if buffer is not None:
-            buffer["arrays"] = ([(p, p.pts, p.w, p.sig, p.fp) for p in open_or_closed], st)
-        return list(open_or_closed), 0.0
-    return _connect(open_or_closed, new, runs, index_of)
+    (out, length), = merge_view({0: pieces}, {0: [new]}).values()
+    return out, length
 
 
-class _Stack(NamedTuple):
-    """A plane's pieces as one float64 array per column, piece k at ``starts[k]:starts[k + 1]``."""
+def merge_view(pieces_by_plane: dict, new_by_plane: dict) -> dict:
+    """Each plane's new observations merged into its pieces, in order, in one kernel call.
 
-    starts: np.ndarray  # (K + 1,) int64
-    pts: np.ndarray  # (N, 3)
-    w: np.ndarray  # (N,)
-    fp: np.ndarray  # (N,)
-    sig: np.ndarray  # (N,)
-    closed: np.ndarray  # (K,) bool
+    Parameters
+    ----------
+    pieces_by_plane : dict
+        {plane: [Piece, ...]}, the pieces now (every plane of ``new_by_plane``).
+    new_by_plane : dict
+        {plane: [Piece, ...]}, the new observations, merged one after the other.
+
+    Returns
+    -------
+    dict
+        {plane: (pieces after the merges, length of new contour)}, in ``new_by_plane``'s order.
+
+    Notes
+    -----
+    A piece no overlap touched is returned as it was (the same object and arrays); one an
+    overlap folded into is the same object with the folded points, weights and sigmas
+    (float64); the others are new pieces. A view's fusion makes a Python object per piece and
+    merge only where it keeps or builds one: merged curve by curve in Python, the stacking,
+    the walk of the runs and the pieces they made were about half the merge's time.
+    """
+    out = {}
+    planes = []
+    for k, news in new_by_plane.items():
+        if len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
+            out[k] = ([news[0]], news[0].length)  # (nothing to merge into: the curve stands alone, as it is)
+        else:
+            planes.append(k)
+    if not planes:
+        return out
+    old = [p for k in planes for p in pieces_by_plane[k]]
+    news = [q for k in planes for q in new_by_plane[k]]
+    codes = {"missing": 0, "": 1}
+    for p in itertools.chain(old, news):
+        for label in (p.head, p.tail):
+            if label not in codes:
+                codes[label] = len(codes)
+    P, Pw, Pfp, Psig, pstarts = _columns(old)
+    N, Nw, Nfp, Nsig, nstarts = _columns(news)
+    slot_pieces = np.array([0, *itertools.accumulate(len(pieces_by_plane[k]) for k in planes)], np.int64)
+    slot_curves = np.array([0, *itertools.accumulate(len(new_by_plane[k]) for k in planes)], np.int64)
+    A, Aw, Afp, Asig, table, slot_out, slot_len = _merge_view(
+        P, Pw, Pfp, Psig, pstarts, np.array([p.closed for p in old], np.bool_),
+        np.array([codes[p.head] for p in old], np.int64), np.array([codes[p.tail] for p in old], np.int64),
+        slot_pieces, N, Nw, Nfp, Nsig, nstarts, np.array([q.closed for q in news], np.bool_),
+        np.array([codes[q.head] for q in news], np.int64), np.array([codes[q.tail] for q in news], np.int64),
+        slot_curves, SAME_WAY, _MIN_RUN, _END_SLACK, 0, 1)
+    labels = list(codes)
+    rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
+    for k, n_out, length in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist()):
+        pieces = []
+        for a, b, c, h, t, o, u in itertools.islice(rows, n_out):
+            if o >= 0:
+                p = old[o]
+                if u:  # (folded into: its points, weights and sigmas as the fold left them)
+                    p.pts, p.w, p.sig = A[a:b], Aw[a:b], Asig[a:b]
+            else:
+                p = Piece(A[a:b], Aw[a:b], Afp[a:b], Asig[a:b], bool(c), labels[h], labels[t])
+            pieces.append(p)
+        out[k] = (pieces, length)
+    return {k: out[k] for k in new_by_plane}
 
 
-def _stacked(pieces: list, buffer: dict | None) -> _Stack:
-    """The pieces stacked for the kernel to fold into in place; the buffer's stack when it still
-    is exactly these pieces' (the same objects viewing the same arrays)."""
-    held = buffer.get("arrays") if buffer is not None else None
-    if held is not None and len(held[0]) == len(pieces) and all(
-            h[0] is p and h[1] is p.pts and h[2] is p.w and h[3] is p.sig and h[4] is p.fp
-            for h, p in zip(held[0], pieces)):
-        return held[1]  # the last fold wrote into these, and the pieces view them
+def _columns(pieces: list) -> tuple:
+    """The pieces' columns stacked as float64 (points (N, 2), weights, footprints, sigmas) and
+    their starts (K + 1,) int64, as the kernels take them."""
     starts = np.array([0, *itertools.accumulate(len(p) for p in pieces)], np.int64)
-    P = np.concatenate([p.pts for p in pieces], dtype=np.float64)  # (one pass: copy and convert)
-    Pw = np.concatenate([p.w for p in pieces], dtype=np.float64)
-    Pfp = np.concatenate([p.fp for p in pieces], dtype=np.float64)
-    Psig = np.concatenate([p.sig for p in pieces], dtype=np.float64)
-    return _Stack(starts, P, Pw, Pfp, Psig, np.array([p.closed for p in pieces]))
-
-
-def _connect(open_or_closed: list, new: Piece, runs, index_of) -> tuple[list, float]:
-    """Walk a new curve's runs in order: a free run after an overlap that reached a piece's
-    tail extends that piece; one before an overlap that starts at a piece's head extends the
-    head; an overlap reaching another piece's head from a chain joins the two, its own head
-    closes the loop; a free run touching nothing stands alone. Whether an overlap reaches a
-    head or tail is judged on the pieces as they were before this merge (``sizes``,
-    ``index_of``), shifted by what the walk prepended (``shift``).
-
-    Returns (the plane's pieces, the length of the new curve not seen before)."""
-    n = len(new)
-    # Connect: walk the runs; free runs extend, join or stand alone. Whether an overlap
-    # reaches a piece's head or tail is judged on the pieces as they were before this merge.
-    result = list(open_or_closed)
-    sizes = [len(p) for p in open_or_closed]
-    shift = [0] * len(result)  # points prepended to each piece during this merge
-    alive = [True] * len(result)
-    joined_into = {}
-    new_length = 0.0
-    chain = None  # the piece the walk is extending, after an overlap that reached its tail
-    pending_head = None  # a free run before the first overlap
-    for is_ov, k, i0, i1 in runs.tolist():
-        if not is_ov:
-            free = new.sub(max(i0 - 1, 0), min(i1 + 1, n))
-            free.head = "missing" if i0 > 0 else new.head
-            free.tail = "missing" if i1 < n else new.tail
-            new_length += float(polyline_length(as_f64(new.pts[i0:i1]), False))
-            if chain is not None:
-                tail = free.tail
-                result[chain] = concat_pieces([result[chain], free.sub(1, len(free))])
-                result[chain].tail = tail
-            else:
-                pending_head = free
-            continue
-        orig = open_or_closed[k]
-        j0 = int(index_of[i0])
-        j1 = int(index_of[i1 - 1])
-        at_head = not orig.closed and j0 <= _END_SLACK
-        at_tail = not orig.closed and j1 >= sizes[k] - 1 - _END_SLACK
-        if not alive[k]:
-            # k was joined onto the end of `joined_into[k]` earlier in this walk: its tail is that piece's tail
-            if pending_head is not None:
-                result.append(pending_head)
-                alive.append(True)
-                shift.append(0)
-                sizes.append(len(pending_head))
-                pending_head = None
-            chain = joined_into[k] if (at_tail and joined_into[k] == chain) else None
-            continue
-        if pending_head is not None:
-            if at_head and chain is None and shift[k] > 0:
-                pass  # k's head was extended earlier in this walk: this run lies along what it covers
-            elif at_head and chain is None:
-                head = pending_head.head
-                result[k] = concat_pieces([pending_head.sub(0, len(pending_head) - 1), result[k].sub(j0, len(result[k]))])
-                result[k].head = head
-                shift[k] += len(pending_head) - 1 - j0
-            else:
-                result.append(pending_head)
-                alive.append(True)
-                shift.append(0)
-                sizes.append(len(pending_head))
-            pending_head = None
-        if chain is not None and at_head:
-            if chain == k:
-                # the walk came back to its own head: drop the head points it re-observed, close the loop
-                p = result[k]
-                loop = p.sub(j0 + shift[k] + 1, len(p))
-                result[k] = Piece(loop.pts, loop.w, loop.fp, loop.sig, True, "", "")
-                chain = None
-                continue
-            # the walk extended `chain` up to this piece's head: join them
-            p = result[k]
-            tail = p.tail
-            result[chain] = concat_pieces([result[chain], p.sub(j0 + shift[k] + 1, len(p))])
-            result[chain].tail = tail
-            alive[k] = False
-            joined_into[k] = chain
-            chain = chain if at_tail else None
-            continue
-        chain = k if at_tail else None
-    if pending_head is not None:
-        result.append(pending_head)
-        alive.append(True)
-    return [p for p, a in zip(result, alive) if a and len(p) >= 2], new_length
+    if not pieces:
+        return (as_f64(np.zeros((0, 2))), *(as_f64(np.zeros(0)) for _ in range(3)), starts)
+    return (as_f64(np.concatenate([p.pts for p in pieces], dtype=np.float64)),
+            *(as_f64(np.concatenate([getattr(p, c) for p in pieces], dtype=np.float64)) for c in ("w", "fp", "sig")),
+            starts)
 
 
 #: Points at each end of an open piece kept as measured (the merge judges ends by point counts).

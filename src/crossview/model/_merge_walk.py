@@ -1,0 +1,346 @@
+"""Numba kernel of a view's merge: every plane's new curves into its pieces in one call (no
+input checks; :func:`crossview.model.pieces.merge_view` checks, stacks and unpacks).
+
+A plane's pieces live as row ranges of one growing *arena*, an (R, 5) float64 array of points,
+weights, footprints and sigmas. Each new curve is merged as :func:`~crossview.model.pieces.merge_curve`
+describes: the pieces stacked back to back, classified and folded by
+:func:`~crossview.model._kernels.merge_core`, then the runs walked (:func:`_walk`, the rules of
+``pieces._connect`` before it). A piece taken from another (a *sub*) is a narrower range of the
+same rows; a joined one (a *concat*) is a copy of its parts at the arena's end.
+
+A plane's pieces are rows of a (K, 7) int64 table: their rows in the arena (start, stop), closed
+flag, end codes (head, tail: ``missing`` and ``empty`` given by the caller), *origin* (the index
+of the input piece it still is, or -1 for a piece made during the merge) and whether an overlap
+run touched it (its points then as the fold left them). The caller keeps an untouched input
+piece as it was, gives a touched one the folded points, weights and sigmas, and makes the
+others anew.
+
+(One arena and one table, not a column each: numba compiled the walk's many returned arrays
+in 20 s, against the 5 s of the merge kernel it calls.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ._kernels import merge_core, polyline_length
+
+# the piece table's columns
+_START, _STOP, _CLOSED, _HEAD, _TAIL, _ORIGIN, _TOUCHED = range(7)
+
+
+@njit(cache=True, nogil=True)
+def _room(arena, used, need):
+    """The arena with room for ``need`` more rows after ``used`` (doubled when full)."""
+    if used + need <= arena.shape[0]:
+        return arena
+    cap = max(2 * arena.shape[0], used + need)
+    bigger = np.empty((cap, 5))
+    _copy_rows(bigger, 0, arena, 0, used)
+    return bigger
+
+
+@njit(cache=True, nogil=True)
+def _copy_rows(dst, at, src, a, b):
+    """Rows a:b of ``src`` into ``dst`` from row ``at`` on, element by element (a slice
+    assignment compiles numba's shape-mismatch messages: seconds of a first run)."""
+    for i in range(a, b):
+        for j in range(src.shape[1]):
+            dst[at, j] = src[i, j]
+        at += 1
+    return at
+
+
+@njit(cache=True, nogil=True)
+def _append(arena, used, a, b):
+    """Rows a:b of the arena copied to its end (room made first by the caller)."""
+    return _copy_rows(arena, used, arena, a, b)
+
+
+@njit(cache=True, nogil=True)
+def _slice(a, b, n):
+    """Python's ``[a:b]`` bounds on a sequence of ``n``: (start, stop), stop >= start."""
+    if a < 0:
+        a = max(a + n, 0)
+    if b < 0:
+        b = max(b + n, 0)
+    a = min(a, n)
+    b = min(b, n)
+    return a, max(a, b)
+
+
+@njit(cache=True, nogil=True)
+def _concat(arena, used, a0, a1, b0, b1):
+    """Rows a0:a1 then b0:b1 as one new range at the arena's end: (arena, used, start)."""
+    arena = _room(arena, used, (a1 - a0) + (b1 - b0))
+    start = used
+    used = _append(arena, used, a0, a1)
+    used = _append(arena, used, b0, b1)
+    return arena, used, start
+
+
+@njit(cache=True, nogil=True)
+def _walk(work, u0, n, head, tail, runs, index_of, npts, arena, used, end_slack, missing, empty):
+    """``pieces._connect`` on ranges: the plane's pieces (``work``, their state before this
+    curve) and the new curve, copied at rows ``u0:u0 + n``, walked by its runs. Returns the
+    pieces after it (two points or more), the new contour's length and the arena."""
+    K = work.shape[0]
+    R = runs.shape[0]
+    res = np.empty((K + R + 1, 7), np.int64)
+    _copy_rows(res, 0, work, 0, K)
+    alive = np.ones(K + R + 1, np.bool_)
+    shift = np.zeros(K, np.int64)
+    joined_into = np.full(K, -1, np.int64)
+    count = K
+    grown = 0.0
+    chain = -1
+    pending = np.zeros((1, 7), np.int64)
+    has_pending = False
+    for r in range(R):
+        is_ov, k, i0, i1 = runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3]
+        if is_ov == 0:
+            fs, fe = u0 + max(i0 - 1, 0), u0 + min(i1 + 1, n)
+            ft = missing if i1 < n else tail
+            grown += polyline_length(npts[i0:i1], False)
+            if chain >= 0:
+                # extends the chain's piece: concat(it, free.sub(1, len(free))), its tail the run's
+                a, b = _slice(1, fe - fs, fe - fs)
+                arena, used, start = _concat(arena, used, res[chain, _START], res[chain, _STOP], fs + a, fs + b)
+                res[chain, _START], res[chain, _STOP], res[chain, _CLOSED] = start, used, 0
+                res[chain, _TAIL], res[chain, _ORIGIN] = ft, -1
+            else:
+                pending[0, _START], pending[0, _STOP], pending[0, _CLOSED] = fs, fe, 0
+                pending[0, _HEAD], pending[0, _TAIL], pending[0, _ORIGIN], pending[0, _TOUCHED] = (
+                    missing if i0 > 0 else head), ft, -1, 0
+                has_pending = True
+            continue
+        j0 = index_of[i0]
+        j1 = index_of[i1 - 1]
+        open_k = work[k, _CLOSED] == 0
+        at_head = open_k and j0 <= end_slack
+        at_tail = open_k and j1 >= work[k, _STOP] - work[k, _START] - 1 - end_slack
+        if not alive[k]:
+            # k was joined onto another piece earlier in this walk: its tail is that piece's
+            if has_pending:
+                _copy_rows(res, count, pending, 0, 1)
+                count += 1
+                has_pending = False
+            chain = joined_into[k] if (at_tail and joined_into[k] == chain) else -1
+            continue
+        if has_pending:
+            if at_head and chain < 0 and shift[k] > 0:
+                pass  # k's head was extended earlier in this walk: this run lies along what it covers
+            elif at_head and chain < 0:
+                # extends k's head: concat(pending.sub(0, len - 1), k.sub(j0, len)), its head the run's
+                L = pending[0, _STOP] - pending[0, _START]
+                a, b = _slice(0, L - 1, L)
+                Lk = res[k, _STOP] - res[k, _START]
+                c, d = _slice(j0, Lk, Lk)
+                arena, used, start = _concat(arena, used, pending[0, _START] + a, pending[0, _START] + b,
+                                             res[k, _START] + c, res[k, _START] + d)
+                # (an empty part drops out: with none of k left, the tail is the run's sub's)
+                res[k, _TAIL] = res[k, _TAIL] if d > c else missing
+                res[k, _START], res[k, _STOP], res[k, _CLOSED] = start, used, 0
+                res[k, _HEAD], res[k, _ORIGIN] = pending[0, _HEAD], -1
+                shift[k] += L - 1 - j0
+            else:
+                _copy_rows(res, count, pending, 0, 1)
+                count += 1
+            has_pending = False
+        if chain >= 0 and at_head:
+            Lk = res[k, _STOP] - res[k, _START]
+            a, b = _slice(j0 + shift[k] + 1, Lk, Lk)
+            if chain == k:
+                # back at its own head: the loop, without the head points observed again
+                res[k, _START], res[k, _STOP] = res[k, _START] + a, res[k, _START] + b
+                res[k, _CLOSED], res[k, _HEAD], res[k, _TAIL], res[k, _ORIGIN] = 1, empty, empty, -1
+                chain = -1
+                continue
+            # the chain's piece reached this piece's head: join them
+            arena, used, start = _concat(arena, used, res[chain, _START], res[chain, _STOP], res[k, _START] + a,
+                                         res[k, _START] + b)
+            res[chain, _START], res[chain, _STOP], res[chain, _CLOSED] = start, used, 0
+            res[chain, _TAIL], res[chain, _ORIGIN] = res[k, _TAIL], -1
+            alive[k] = False
+            joined_into[k] = chain
+            chain = chain if at_tail else -1
+            continue
+        chain = k if at_tail else -1
+    if has_pending:
+        _copy_rows(res, count, pending, 0, 1)
+        count += 1
+    m = 0
+    for i in range(count):
+        if alive[i] and res[i, _STOP] - res[i, _START] >= 2:
+            for j in range(7):
+                res[m, j] = res[i, j]
+            m += 1
+    return res[:m], grown, arena, used
+
+
+@njit(cache=True, nogil=True)
+def _two_or_more(work):
+    """The table's pieces of two points or more (itself when all are)."""
+    m = 0
+    for i in range(work.shape[0]):
+        m += work[i, _STOP] - work[i, _START] >= 2
+    if m == work.shape[0]:
+        return work
+    out = np.empty((m, 7), np.int64)
+    m = 0
+    for i in range(work.shape[0]):
+        if work[i, _STOP] - work[i, _START] >= 2:
+            m = _copy_rows(out, m, work, i, i + 1)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _stack(arena, work):
+    """The pieces' rows back to back as the merge kernel takes them: points (m, 2), weights,
+    footprints, sigmas and starts (K + 1,)."""
+    K = work.shape[0]
+    m = 0
+    for i in range(K):
+        m += work[i, _STOP] - work[i, _START]
+    P = np.empty((m, 2))
+    Pw = np.empty(m)
+    Pfp = np.empty(m)
+    Psig = np.empty(m)
+    starts = np.empty(K + 1, np.int64)
+    g = 0
+    for i in range(K):
+        starts[i] = g
+        for j in range(work[i, _START], work[i, _STOP]):
+            P[g, 0] = arena[j, 0]
+            P[g, 1] = arena[j, 1]
+            Pw[g] = arena[j, 2]
+            Pfp[g] = arena[j, 3]
+            Psig[g] = arena[j, 4]
+            g += 1
+    starts[K] = g
+    return P, Pw, Pfp, Psig, starts
+
+
+@njit(cache=True, nogil=True)
+def _put(arena, used, P, Pw, Pfp, Psig, a, b):
+    """Rows a:b of the columns at the arena's end: (arena, used)."""
+    arena = _room(arena, used, b - a)
+    for g in range(a, b):
+        arena[used, 0] = P[g, 0]
+        arena[used, 1] = P[g, 1]
+        arena[used, 2] = Pw[g]
+        arena[used, 3] = Pfp[g]
+        arena[used, 4] = Psig[g]
+        used += 1
+    return arena, used
+
+
+@njit(cache=True, nogil=True)
+def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N, Nw, Nfp, Nsig, nstarts, nclosed,
+               nhead, ntail, slot_curves, same_way, min_run, end_slack, missing, empty):
+    """Every slot's (plane's) new curves merged into its pieces, in order.
+
+    Pieces k at rows ``pstarts[k]:pstarts[k + 1]`` of P.. (slot s: pieces ``slot_pieces[s]`` to
+    ``slot_pieces[s + 1] - 1``), with closed flags and end codes; curves c at
+    ``nstarts[c]:nstarts[c + 1]`` of N.. (slot s: curves ``slot_curves[s]`` on). Returns the
+    made or touched pieces' rows as columns (points, weights, footprints, sigmas), the result
+    pieces' table (rows into those columns; slot s's pieces ``slot_out[s]:slot_out[s + 1]``)
+    and each slot's new contour length.
+    """
+    S = slot_pieces.shape[0] - 1
+    arena = np.empty((2 * (P.shape[0] + N.shape[0]) + 64, 5))
+    used = 0
+    out = np.empty((pclosed.shape[0] + nclosed.shape[0] + 16, 7), np.int64)
+    n_out = 0
+    slot_out = np.zeros(S + 1, np.int64)
+    slot_len = np.zeros(S, np.float64)
+    for s in range(S):
+        # the slot's pieces of two points or more (merge_curve merges into those only)
+        K = 0
+        for k in range(slot_pieces[s], slot_pieces[s + 1]):
+            K += pstarts[k + 1] - pstarts[k] >= 2
+        work = np.zeros((K, 7), np.int64)
+        i = 0
+        for k in range(slot_pieces[s], slot_pieces[s + 1]):
+            if pstarts[k + 1] - pstarts[k] < 2:
+                continue
+            work[i, _START] = used
+            arena, used = _put(arena, used, P, Pw, Pfp, Psig, pstarts[k], pstarts[k + 1])
+            work[i, _STOP], work[i, _CLOSED], work[i, _HEAD], work[i, _TAIL] = used, pclosed[k], phead[k], ptail[k]
+            work[i, _ORIGIN] = k
+            i += 1
+        total = 0.0
+        for c in range(slot_curves[s], slot_curves[s + 1]):
+            c0, c1 = nstarts[c], nstarts[c + 1]
+            n = c1 - c0
+            work = _two_or_more(work)  # (a lone curve of one point, below: merge_curve merges into those only)
+            if work.shape[0] == 0:
+                # nothing to merge into: the curve stands alone, as it is
+                work = np.zeros((1, 7), np.int64)
+                work[0, _START] = used
+                arena, used = _put(arena, used, N, Nw, Nfp, Nsig, c0, c1)
+                work[0, _STOP], work[0, _CLOSED], work[0, _HEAD], work[0, _TAIL] = used, nclosed[c], nhead[c], ntail[c]
+                work[0, _ORIGIN] = -1
+                total += polyline_length(N[c0:c1], nclosed[c])
+                continue
+            Q, Qw, Qfp, Qsig, starts = _stack(arena, work)
+            closed = np.empty(work.shape[0], np.bool_)
+            for i in range(work.shape[0]):
+                closed[i] = work[i, _CLOSED] != 0
+            npts = N[c0:c1]
+            runs, index_of = merge_core(npts, Nw[c0:c1], Nfp[c0:c1], Nsig[c0:c1], Q, Qw, Qfp, Qsig, starts, closed,
+                                        same_way, min_run, end_slack)
+            # the folded stack is the pieces' rows from now on
+            base = used
+            arena, used = _put(arena, used, Q, Qw, Qfp, Qsig, 0, Q.shape[0])
+            for i in range(work.shape[0]):
+                work[i, _START], work[i, _STOP] = base + starts[i], base + starts[i + 1]
+            for r in range(runs.shape[0]):
+                if runs[r, 0] == 1:
+                    work[runs[r, 1], _TOUCHED] = 1
+            if runs.shape[0] == 1 and runs[0, 0] == 1:
+                continue  # all of it seen before, along one piece: folded in
+            # the curve's own copy, which its free runs are taken from
+            u0 = used
+            arena, used = _put(arena, used, N, Nw, Nfp, Nsig, c0, c1)
+            work, grown, arena, used = _walk(work, u0, n, nhead[c], ntail[c], runs, index_of, npts, arena, used,
+                                             end_slack, missing, empty)
+            total += grown
+        K = work.shape[0]
+        if n_out + K > out.shape[0]:
+            bigger = np.empty((max(2 * out.shape[0], n_out + K), 7), np.int64)
+            _copy_rows(bigger, 0, out, 0, n_out)
+            out = bigger
+        n_out = _copy_rows(out, n_out, work, 0, K)
+        slot_out[s + 1] = n_out
+        slot_len[s] = total
+    return _columns_of(arena, out[:n_out]) + (slot_out, slot_len)
+
+
+@njit(cache=True, nogil=True)
+def _columns_of(arena, table):
+    """The rows of the pieces made or touched (the others are kept as they were) as contiguous
+    columns (points, weights, footprints, sigmas), the table's ranges now into them."""
+    m = 0
+    for i in range(table.shape[0]):
+        if table[i, _ORIGIN] < 0 or table[i, _TOUCHED]:
+            m += table[i, _STOP] - table[i, _START]
+    P = np.empty((m, 2))
+    Pw = np.empty(m)
+    Pfp = np.empty(m)
+    Psig = np.empty(m)
+    g = 0
+    for i in range(table.shape[0]):
+        a, b = table[i, _START], table[i, _STOP]
+        table[i, _START] = g
+        if table[i, _ORIGIN] < 0 or table[i, _TOUCHED]:
+            for j in range(a, b):
+                P[g, 0] = arena[j, 0]
+                P[g, 1] = arena[j, 1]
+                Pw[g] = arena[j, 2]
+                Pfp[g] = arena[j, 3]
+                Psig[g] = arena[j, 4]
+                g += 1
+        table[i, _STOP] = g
+    return P, Pw, Pfp, Psig, table
