@@ -285,3 +285,7 @@ def test_the_merge_keeps_untouched_pieces_and_folds_into_the_touched_ones_in_pla
     assert len(pieces) == 3 and pieces[2] is not elsewhere
     assert np.array_equal(pieces[2].pts, elsewhere.pts)
     assert length == pytest.approx(10.0)
+    # a plane given no new curve (a view's curves there all too short) is left as it was
+    dot = Piece(np.array([[1.0, 2.0]]), np.ones(1), np.ones(1))
+    (kept, none), = merge_view({5: [dot, far]}, {5: []}).values()
+    assert kept[0] is dot and kept[1] is far and none == 0.0

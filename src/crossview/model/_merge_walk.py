@@ -4,9 +4,9 @@ input checks; :func:`crossview.model.pieces.merge_view` checks, stacks and unpac
 A plane's pieces live as row ranges of one growing *arena*, an (R, 5) float64 array of points,
 weights, footprints and sigmas. Each new curve is merged as :func:`~crossview.model.pieces.merge_curve`
 describes: the pieces stacked back to back, classified and folded by
-:func:`~crossview.model._kernels.merge_core`, then the runs walked (:func:`_walk`, the rules of
-``pieces._connect`` before it). A piece taken from another (a *sub*) is a narrower range of the
-same rows; a joined one (a *concat*) is a copy of its parts at the arena's end.
+:func:`~crossview.model._kernels.merge_core`, then the runs walked (:func:`_walk`). A piece taken
+from another (a *sub*) is a narrower range of the same rows; a joined one (a *concat*) is a copy
+of its parts at the arena's end.
 
 A plane's pieces are rows of a (K, 7) int64 table: their rows in the arena (start, stop), closed
 flag, end codes (head, tail: ``missing`` and ``empty`` given by the caller), *origin* (the index
@@ -15,8 +15,10 @@ run touched it (its points then as the fold left them). The caller keeps an unto
 piece as it was, gives a touched one the folded points, weights and sigmas, and makes the
 others anew.
 
-(One arena and one table, not a column each: numba compiled the walk's many returned arrays
-in 20 s, against the 5 s of the merge kernel it calls.)
+(Rows are copied element by element, and a plane's pieces kept as one arena and one table
+rather than a column each: written with slice assignments, whose error messages numba
+compiles, and a returned array a column, the kernel compiled in 20 s beside the 5 s of the
+merge kernel it calls; so, in 15 s.)
 """
 
 from __future__ import annotations
@@ -82,9 +84,15 @@ def _concat(arena, used, a0, a1, b0, b1):
 
 @njit(cache=True, nogil=True)
 def _walk(work, u0, n, head, tail, runs, index_of, npts, arena, used, end_slack, missing, empty):
-    """``pieces._connect`` on ranges: the plane's pieces (``work``, their state before this
-    curve) and the new curve, copied at rows ``u0:u0 + n``, walked by its runs. Returns the
-    pieces after it (two points or more), the new contour's length and the arena."""
+    """Walk a new curve's runs in order: a free run after an overlap that reached a piece's
+    tail extends that piece; one before an overlap that starts at a piece's head extends the
+    head; an overlap reaching another piece's head from a chain joins the two, its own head
+    closes the loop; a free run touching nothing stands alone. Whether an overlap reaches a
+    head or tail is judged on the pieces as they were before this curve (``work``,
+    ``index_of``), shifted by what the walk prepended (``shift``).
+
+    The curve is copied at rows ``u0:u0 + n`` (its free runs are ranges of that copy). Returns
+    the pieces after it (two points or more), the new contour's length and the arena."""
     K = work.shape[0]
     R = runs.shape[0]
     res = np.empty((K + R + 1, 7), np.int64)
@@ -196,13 +204,15 @@ def _two_or_more(work):
 
 
 @njit(cache=True, nogil=True)
-def _stack(arena, work):
-    """The pieces' rows back to back as the merge kernel takes them: points (m, 2), weights,
-    footprints, sigmas and starts (K + 1,)."""
-    K = work.shape[0]
+def _gather(arena, table, pick):
+    """The rows of the table's pieces ``pick`` (bool, one a piece) as contiguous columns
+    (points (m, 2), weights, footprints, sigmas) and each piece's start in them (K + 1,),
+    an empty range for a piece not picked."""
+    K = table.shape[0]
     m = 0
     for i in range(K):
-        m += work[i, _STOP] - work[i, _START]
+        if pick[i]:
+            m += table[i, _STOP] - table[i, _START]
     P = np.empty((m, 2))
     Pw = np.empty(m)
     Pfp = np.empty(m)
@@ -211,13 +221,14 @@ def _stack(arena, work):
     g = 0
     for i in range(K):
         starts[i] = g
-        for j in range(work[i, _START], work[i, _STOP]):
-            P[g, 0] = arena[j, 0]
-            P[g, 1] = arena[j, 1]
-            Pw[g] = arena[j, 2]
-            Pfp[g] = arena[j, 3]
-            Psig[g] = arena[j, 4]
-            g += 1
+        if pick[i]:
+            for j in range(table[i, _START], table[i, _STOP]):
+                P[g, 0] = arena[j, 0]
+                P[g, 1] = arena[j, 1]
+                Pw[g] = arena[j, 2]
+                Pfp[g] = arena[j, 3]
+                Psig[g] = arena[j, 4]
+                g += 1
     starts[K] = g
     return P, Pw, Pfp, Psig, starts
 
@@ -284,7 +295,7 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
                 work[0, _ORIGIN] = -1
                 total += polyline_length(N[c0:c1], nclosed[c])
                 continue
-            Q, Qw, Qfp, Qsig, starts = _stack(arena, work)
+            Q, Qw, Qfp, Qsig, starts = _gather(arena, work, np.ones(work.shape[0], np.bool_))
             closed = np.empty(work.shape[0], np.bool_)
             for i in range(work.shape[0]):
                 closed[i] = work[i, _CLOSED] != 0
@@ -322,25 +333,10 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
 def _columns_of(arena, table):
     """The rows of the pieces made or touched (the others are kept as they were) as contiguous
     columns (points, weights, footprints, sigmas), the table's ranges now into them."""
-    m = 0
+    pick = np.empty(table.shape[0], np.bool_)
     for i in range(table.shape[0]):
-        if table[i, _ORIGIN] < 0 or table[i, _TOUCHED]:
-            m += table[i, _STOP] - table[i, _START]
-    P = np.empty((m, 2))
-    Pw = np.empty(m)
-    Pfp = np.empty(m)
-    Psig = np.empty(m)
-    g = 0
+        pick[i] = table[i, _ORIGIN] < 0 or table[i, _TOUCHED] != 0
+    P, Pw, Pfp, Psig, starts = _gather(arena, table, pick)
     for i in range(table.shape[0]):
-        a, b = table[i, _START], table[i, _STOP]
-        table[i, _START] = g
-        if table[i, _ORIGIN] < 0 or table[i, _TOUCHED]:
-            for j in range(a, b):
-                P[g, 0] = arena[j, 0]
-                P[g, 1] = arena[j, 1]
-                Pw[g] = arena[j, 2]
-                Pfp[g] = arena[j, 3]
-                Psig[g] = arena[j, 4]
-                g += 1
-        table[i, _STOP] = g
+        table[i, _START], table[i, _STOP] = starts[i], starts[i + 1]
     return P, Pw, Pfp, Psig, table

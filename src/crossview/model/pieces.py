@@ -163,7 +163,9 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict) -> dict:
     out = {}
     planes = []
     for k, news in new_by_plane.items():
-        if len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
+        if not news:
+            out[k] = (list(pieces_by_plane[k]), 0.0)  # (nothing new: the plane as it was)
+        elif len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
             out[k] = ([news[0]], news[0].length)  # (nothing to merge into: the curve stands alone, as it is)
         else:
             planes.append(k)
