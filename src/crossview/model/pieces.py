@@ -156,9 +156,9 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict) -> dict:
     -----
     A piece no overlap touched is returned as it was (the same object and arrays); one an
     overlap folded into is the same object with the folded points, weights and sigmas
-    (float64); the others are new pieces. A view's fusion makes a Python object per piece and
-    merge only where it keeps or builds one: merged curve by curve in Python, the stacking,
-    the walk of the runs and the pieces they made were about half the merge's time.
+    (float64); the others are new pieces. Python touches a piece only to keep it, give it its
+    folded points or build it: merged curve by curve in Python, the stacking, the walk of the
+    runs and the pieces built along it were about half of the merge's time.
     """
     out = {}
     planes = []
