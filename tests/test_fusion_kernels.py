@@ -228,7 +228,7 @@ def test_a_views_planes_merged_in_one_call_are_those_merged_one_curve_at_a_time(
     """merge_view keeps each plane's pieces apart and re-stacks them between a plane's curves:
     its result on every plane of a real view (several curves on some planes, a plane whose one
     piece has one point, a plane with no pieces and two curves) is that of merge_curve called
-    curve after curve."""
+    curve after curve, and the same when its arrays start at one row and grow."""
     from pathlib import Path
 
     import crossview as cv
@@ -251,6 +251,11 @@ def test_a_views_planes_merged_in_one_call_are_those_merged_one_curve_at_a_time(
     extra = Piece(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), np.ones(3), np.ones(3) * 0.1)
     new[empty] = list(new[empty]) + [extra]
     together = merge_view({k: [p.copy() for p in ps] for k, ps in have.items()}, new)
+    # (the kernel's arena and piece table started at one row: every one of them grows)
+    grown = merge_view({k: [p.copy() for p in ps] for k, ps in have.items()}, new, _rows=1)
+    for k in new:
+        _same_pieces(grown[k][0], together[k][0])
+        assert grown[k][1] == together[k][1]
     for k in new:
         pieces, length = [p.copy() for p in have[k]], 0.0
         for q in new[k]:

@@ -249,7 +249,7 @@ def _put(arena, used, P, Pw, Pfp, Psig, a, b):
 
 @njit(cache=True, nogil=True)
 def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N, Nw, Nfp, Nsig, nstarts, nclosed,
-               nhead, ntail, slot_curves, same_way, min_run, end_slack, missing, empty):
+               nhead, ntail, slot_curves, same_way, min_run, end_slack, missing, empty, rows):
     """Every slot's (plane's) new curves merged into its pieces, in order.
 
     Pieces k at rows ``pstarts[k]:pstarts[k + 1]`` of P.. (slot s: pieces ``slot_pieces[s]`` to
@@ -257,12 +257,13 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
     ``nstarts[c]:nstarts[c + 1]`` of N.. (slot s: curves ``slot_curves[s]`` on). Returns the
     made or touched pieces' rows as columns (points, weights, footprints, sigmas), the result
     pieces' table (rows into those columns; slot s's pieces ``slot_out[s]:slot_out[s + 1]``)
-    and each slot's new contour length.
+    and each slot's new contour length. The arena and the result table start with ``rows``
+    rows (at least one) and double when full.
     """
     S = slot_pieces.shape[0] - 1
-    arena = np.empty((2 * (P.shape[0] + N.shape[0]) + 64, 5))
+    arena = np.empty((max(rows, 1), 5))
     used = 0
-    out = np.empty((pclosed.shape[0] + nclosed.shape[0] + 16, 7), np.int64)
+    out = np.empty((max(rows, 1), 7), np.int64)
     n_out = 0
     slot_out = np.zeros(S + 1, np.int64)
     slot_len = np.zeros(S, np.float64)

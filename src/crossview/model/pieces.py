@@ -137,7 +137,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     return out, length
 
 
-def merge_view(pieces_by_plane: dict, new_by_plane: dict) -> dict:
+def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = None) -> dict:
     """Each plane's new observations merged into its pieces, in order, in one kernel call.
 
     Parameters
@@ -187,7 +187,10 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict) -> dict:
         np.array([codes[p.head] for p in old], np.int64), np.array([codes[p.tail] for p in old], np.int64),
         slot_pieces, N, Nw, Nfp, Nsig, nstarts, np.array([q.closed for q in news], np.bool_),
         np.array([codes[q.head] for q in news], np.int64), np.array([codes[q.tail] for q in news], np.int64),
-        slot_curves, SAME_WAY, _MIN_RUN, _END_SLACK, 0, 1)
+        slot_curves, SAME_WAY, _MIN_RUN, _END_SLACK, 0, 1,
+        # (room for the pieces, the curves and a stack of both, twice; a test's ``_rows=1`` makes
+        # every array grow)
+        2 * (len(P) + len(N)) + 64 if _rows is None else int(_rows))
     labels = list(codes)
     rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
     for k, n_out, length in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist()):
