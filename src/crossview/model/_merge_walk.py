@@ -55,12 +55,6 @@ def _copy_rows(dst, at, src, a, b):
 
 
 @njit(cache=True, nogil=True)
-def _append(arena, used, a, b):
-    """Rows a:b of the arena copied to its end (room made first by the caller)."""
-    return _copy_rows(arena, used, arena, a, b)
-
-
-@njit(cache=True, nogil=True)
 def _slice(a, b, n):
     """Python's ``[a:b]`` bounds on a sequence of ``n``: (start, stop), stop >= start."""
     if a < 0:
@@ -77,8 +71,8 @@ def _concat(arena, used, a0, a1, b0, b1):
     """Rows a0:a1 then b0:b1 as one new range at the arena's end: (arena, used, start)."""
     arena = _room(arena, used, (a1 - a0) + (b1 - b0))
     start = used
-    used = _append(arena, used, a0, a1)
-    used = _append(arena, used, b0, b1)
+    used = _copy_rows(arena, used, arena, a0, a1)
+    used = _copy_rows(arena, used, arena, b0, b1)
     return arena, used, start
 
 

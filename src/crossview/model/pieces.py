@@ -239,15 +239,11 @@ def compact_pieces(pieces, tolerance: float | None = None) -> None:
     todo = [p for p in pieces if not (p.pts.dtype == np.float32 and p.w.dtype == np.float32)]
     if not todo:
         return
-    starts = np.array([0, *itertools.accumulate(len(p) for p in todo)], np.int64)
-    pts = np.concatenate([p.pts for p in todo], dtype=np.float64)
-    w = np.concatenate([p.w for p in todo], dtype=np.float64)
-    fp = np.concatenate([p.fp for p in todo], dtype=np.float64)
-    sig = np.concatenate([p.sig for p in todo], dtype=np.float64)
+    pts, w, fp, sig, starts = _columns(todo)
     closed = np.array([p.closed for p in todo], np.bool_)
     simplify = np.array([not p.simplified and len(p) > (8 if p.closed else 3 * _END_KEEP) for p in todo], np.bool_)
     # (a tolerance of 0 or less keeps every vertex)
-    keep = _dp_kept_many(as_f64(pts), as_f64(sig), starts, closed, simplify, _END_KEEP,
+    keep = _dp_kept_many(pts, sig, starts, closed, simplify, _END_KEEP,
                          0.0 if tolerance is None else float(tolerance), tolerance is None)
     kept = np.zeros(len(keep) + 1, np.int64)
     np.cumsum(keep, out=kept[1:])
