@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from crossview.model import tidy
+from crossview.model import _close_walk, tidy
 from crossview.model.pieces import Piece
 
 
@@ -81,7 +81,7 @@ def test_the_tail_to_head_gaps_are_np_hypot_of_the_ends(scale):
             v = rng.normal(0, 3, 8) * 10.0 ** rng.uniform(-3, 1, 8)
             v[[2, 3, 6, 7]] = np.abs(v[[2, 3, 6, 7]])
             ends.append(None if rng.random() < 0.2 else tidy._Ends(*v.tolist()))
-        gaps, tols = tidy._pair_gaps(tidy._ends_rows(ends), scale)
+        gaps, tols = _close_walk._pair_gaps(tidy._ends_rows(ends), scale)
         for a, e in enumerate(ends):
             for b, f in enumerate(ends):
                 if e is None or f is None:
@@ -109,7 +109,7 @@ def test_the_join_screen_is_its_array_definition():
         self_gap = np.array([math.hypot(e.tx - e.hx, e.ty - e.hy) if e is not None else np.inf for e in ends])
         gaps, tols, own, todo = tidy._join_screen(tidy._ends_rows(ends), 2.0, new, sizes, self_tol, self_gap,
                                                   tidy.SPUR)
-        want_gaps, want_tols = tidy._pair_gaps(tidy._ends_rows(ends), 2.0)
+        want_gaps, want_tols = _close_walk._pair_gaps(tidy._ends_rows(ends), 2.0)
         want_gaps[~new[:, None] & ~new[None, :]] = np.inf
         assert np.array_equal(gaps, want_gaps) and np.array_equal(tols, want_tols)
         for trim in (0, 1):
@@ -294,3 +294,85 @@ def test_the_merge_keeps_untouched_pieces_and_folds_into_the_touched_ones_in_pla
     dot = Piece(np.array([[1.0, 2.0]]), np.ones(1), np.ones(1))
     (kept, none), = merge_view({5: [dot, far]}, {5: []}).values()
     assert kept[0] is dot and kept[1] is far and none == 0.0
+
+
+def _arc_plane(rng):
+    """1-8 open arcs on a plane, some stored as a model stores them (float32 points, float16
+    footprints and sigmas), some ends within a join tolerance of others or of their own head,
+    some overshooting them."""
+    pieces = []
+    for _ in range(int(rng.integers(1, 9))):
+        c, r = rng.uniform(-40, 40, 2), rng.uniform(2, 10)
+        a0 = rng.uniform(0, 2 * np.pi)
+        span = rng.uniform(5.6, 6.6) if rng.random() < 0.3 else rng.uniform(0.5, 3.5)
+        t = a0 + np.linspace(0, span, int(rng.integers(3, 60)))
+        pts = c + r * np.column_stack([np.cos(t), np.sin(t)])
+        m = len(pts)
+        fp, sig = np.full(m, rng.uniform(0.05, 0.6)), np.full(m, rng.uniform(0.001, 0.3))
+        stored = rng.random() < 0.5
+        dt, small = (np.float32, np.float16) if stored else (np.float64, np.float64)
+        pieces.append(Piece(pts.astype(dt), np.ones(m, dt), fp.astype(small), sig.astype(small), False,
+                            "jump", "missing"))
+    return pieces
+
+
+def test_a_views_gaps_closed_in_the_merge_kernel_are_those_close_small_gaps_closes():
+    """The merge kernel's close step (finish_view) against close_small_gaps on the merge's
+    result, on random planes of arcs (closing on themselves, joining, overshooting, some
+    pieces unchanged since the last tidy): the same pieces, point for point, dtype for dtype,
+    with the same ends; a piece closed from an untouched input made of that input's own
+    arrays, as close_small_gaps makes it; planes a spur's polygon test decides left to it."""
+    from crossview.model._close_walk import CLOSED_HERE, KEPT, TO_PYTHON
+    from crossview.model.pieces import merge_view
+    from crossview.model.tidy import close_small_gaps
+
+    rng = np.random.default_rng(11)
+    states = {KEPT: 0, CLOSED_HERE: 0, TO_PYTHON: 0}
+    changed = subs = 0
+    for trial in range(400):
+        planes = {k: _arc_plane(rng) for k in range(int(rng.integers(1, 4)))}
+        stale = {k: [bool(rng.random() < 0.4) for _ in ps] for k, ps in planes.items()}
+        # a new curve far from everything on most planes (the plane grows, nothing merges);
+        # none on the others (the plane is left as it was)
+        new = {k: ([Piece(np.array([[500.0 + k, 500.0], [501.0 + k, 500.0]]), np.ones(2), np.full(2, 0.1))]
+                   if rng.random() < 0.8 else []) for k in planes}
+        copies = {k: [Piece(p.pts, p.w, p.fp, p.sig, p.closed, p.head, p.tail) for p in ps] for k, ps in planes.items()}
+        got = merge_view(copies, new, fresh={k: [not s for s in stale[k]] for k in planes})
+        plain = merge_view({k: list(ps) for k, ps in planes.items()}, new)
+        for k in planes:
+            pieces, length, state = got[k]
+            states[state] += 1
+            want, want_length = plain[k]
+            assert length == want_length
+            if not new[k]:
+                assert state == KEPT and all(p is q for p, q in zip(pieces, copies[k]))
+                continue
+            kept = {id(p) for p, s in zip(planes[k], stale[k]) if s}
+            want = close_small_gaps(want, fresh=lambda p: id(p) not in kept)
+            if state == TO_PYTHON:
+                stale_copies = {id(p) for p, s in zip(copies[k], stale[k]) if s}
+                pieces = close_small_gaps(pieces, fresh=lambda p: id(p) not in stale_copies)
+            changed += len(pieces) != len(planes[k]) + 1 or any(p.closed for p in pieces)
+            assert len(pieces) == len(want), trial
+            for p, q in zip(pieces, want):
+                assert (p.closed, p.head, p.tail) == (q.closed, q.head, q.tail), trial
+                for c in ("pts", "w", "fp", "sig"):
+                    a, b = getattr(p, c), getattr(q, c)
+                    assert a.dtype == b.dtype and np.array_equal(a, b), (trial, c)
+                made_from = [i for i, r in enumerate(planes[k]) if np.shares_memory(q.pts, r.pts)]
+                if made_from:  # (close_small_gaps' piece is a view of an input's arrays: so is the kernel's)
+                    assert np.shares_memory(p.pts, copies[k][made_from[0]].pts)
+                    subs += q is not planes[k][made_from[0]]
+    assert states[CLOSED_HERE] > 100 and states[KEPT] > 50 and changed > 100 and subs > 10, (states, changed, subs)
+    # a spur (tests/test_model.py's): the polygon test decides, so the plane is close_small_gaps'
+    t = np.arange(126) * (2 * np.pi / 126)
+    ring = np.column_stack([np.cos(t), np.sin(t)])
+    body = 10.0 * np.vstack([ring[3:], ring[:3]])
+    strands = {0: np.arange(16.0, 10.2, -0.5)[:, None] * ring[3], 1: np.arange(4.0, 9.8, 0.5)[:, None] * ring[3]}
+    planes = {k: [Piece(np.vstack([s, body]), np.ones(len(s) + len(body)), np.full(len(s) + len(body), 0.6),
+                        np.full(len(s) + len(body), 0.01))] for k, s in strands.items()}
+    new = {k: [Piece(np.array([[500.0, 500.0], [501.0, 500.0]]), np.ones(2), np.full(2, 0.1))] for k in planes}
+    got = merge_view(planes, new, fresh={k: [True] for k in planes})
+    assert [got[k][2] for k in planes] == [TO_PYTHON, TO_PYTHON]
+    (cut, _), (kept, _) = close_small_gaps(got[0][0]), close_small_gaps(got[1][0])
+    assert cut.closed and len(cut) == len(body) and not kept.closed

@@ -2,6 +2,15 @@
 --record``; read by _warmup.py)."""
 
 SIGNATURES = {
+    'crossview.model._close_walk:_join_screen': [
+        "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",
+    ],
+    'crossview.model._close_walk:_overshoot_kernel': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
+    ],
+    'crossview.model._close_walk:finish_view': [
+        "(Array(float64, 2, 'C', False, aligned=True), int64, Array(int64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), bool, float64, float64, float64, int64)",
+    ],
     'crossview.model._kernels:_nearest_segment': [
         "(float64, float64, Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), int64, int64, int64, float64, float64)",
     ],
@@ -28,12 +37,6 @@ SIGNATURES = {
     ],
     'crossview.model.pieces:_dp_kept_many': [
         "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), int64, float64, bool)",
-    ],
-    'crossview.model.tidy:_join_screen': [
-        "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",
-    ],
-    'crossview.model.tidy:_overshoot_kernel': [
-        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
     ],
     'crossview.planning.occlusion:_blocked': [
         "(Array(float64, 2, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(float64, 1, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), Array(int64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(uint16, 1, 'C', False, aligned=True), float64)",

@@ -249,10 +249,10 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
     Pieces k at rows ``pstarts[k]:pstarts[k + 1]`` of P.. (slot s: pieces ``slot_pieces[s]`` to
     ``slot_pieces[s + 1] - 1``), with closed flags and end codes; curves c at
     ``nstarts[c]:nstarts[c + 1]`` of N.. (slot s: curves ``slot_curves[s]`` on). Returns the
-    made or touched pieces' rows as columns (points, weights, footprints, sigmas), the result
-    pieces' table (rows into those columns; slot s's pieces ``slot_out[s]:slot_out[s + 1]``)
-    and each slot's new contour length. The arena and the result table start with ``rows``
-    rows (at least one) and double when full.
+    arena, its rows used, the result pieces' table (rows into the arena; slot s's pieces
+    ``slot_out[s]:slot_out[s + 1]``) and each slot's new contour length, as
+    :func:`~crossview.model._close_walk.finish_view` takes them. The arena and the result
+    table start with ``rows`` rows (at least one) and double when full.
     """
     S = slot_pieces.shape[0] - 1
     arena = np.empty((max(rows, 1), 5))
@@ -321,17 +321,4 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
         n_out = _copy_rows(out, n_out, work, 0, K)
         slot_out[s + 1] = n_out
         slot_len[s] = total
-    return _columns_of(arena, out[:n_out]) + (slot_out, slot_len)
-
-
-@njit(cache=True, nogil=True)
-def _columns_of(arena, table):
-    """The rows of the pieces made or touched (the others are kept as they were) as contiguous
-    columns (points, weights, footprints, sigmas), the table's ranges now into them."""
-    pick = np.empty(table.shape[0], np.bool_)
-    for i in range(table.shape[0]):
-        pick[i] = table[i, _ORIGIN] < 0 or table[i, _TOUCHED] != 0
-    P, Pw, Pfp, Psig, starts = _gather(arena, table, pick)
-    for i in range(table.shape[0]):
-        table[i, _START], table[i, _STOP] = starts[i], starts[i + 1]
-    return P, Pw, Pfp, Psig, table
+    return arena, used, out[:n_out], slot_out, slot_len

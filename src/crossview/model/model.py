@@ -15,6 +15,7 @@ from ..geometry.polyline import signed_area
 from ..rangeimage import RangeImage
 from ..sections import Curve, CurveTable, EndReason, Sections, extract_sections
 from ..sections.planes import as_family
+from ._close_walk import KEPT, TO_PYTHON
 from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
 from .hidden import gap_depths
@@ -255,21 +256,25 @@ class CrossSectionModel:
         gaps_before = self._open_count()
         grew = set()  # planes whose pieces this view extended, joined or added to
 
-        before = {k: [id(p) for p in self._pieces[k]] for k in new_by_plane}
-        merged = merge_view({k: self._pieces[k] for k in new_by_plane}, new_by_plane)
+        # (the merge kernel also closes and joins the ends of every plane the view grew, as
+        # close_small_gaps would, given which pieces changed since they were last tidied)
+        changed = {k: self._changed(k) for k in new_by_plane}
+        merged = merge_view({k: self._pieces[k] for k in new_by_plane}, new_by_plane,
+                            fresh={k: [changed[k](p) for p in self._pieces[k]] for k in new_by_plane})
 
         def fuse_plane(k):
-            pieces, new_len = merged[k]
+            pieces, new_len, state = merged[k]
             added = sum(len(new) for new in new_by_plane[k])
             # A view that only saw again what the plane holds (every new point within the
             # tolerance band of a piece) averaged points in place: no piece grew, joined or
             # appeared, and the tidy rules, which judge ends and extents, have nothing new.
-            if new_len > 0 or [id(p) for p in pieces] != before[k]:
+            if state != KEPT:
                 grew.add(k)
-                # fragments outside a loop wait for the views' free space (spliced after carving)
                 fresh = self._changed(k)
-                pieces = absorb_alongside_loops(absorb_redundant(close_small_gaps(pieces, fresh=fresh), fresh=fresh),
-                                                outside="keep", fresh=fresh)
+                if state == TO_PYTHON:
+                    pieces = close_small_gaps(pieces, fresh=fresh)
+                # fragments outside a loop wait for the views' free space (spliced after carving)
+                pieces = absorb_alongside_loops(absorb_redundant(pieces, fresh=fresh), outside="keep", fresh=fresh)
             self._pieces[k] = pieces
             self._gaps.pop(k, None)
             return added, new_len

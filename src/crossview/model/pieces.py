@@ -26,6 +26,8 @@ import numpy as np
 from numba import njit
 
 from ._kernels import polyline_length
+from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TO_PYTHON as _TO_PYTHON
+from ._close_walk import finish_view as _finish_view
 from ._merge_walk import merge_view as _merge_view
 
 __all__ = ["Piece", "compact_pieces", "merge_curve", "merge_view"]
@@ -36,6 +38,8 @@ SAME_WAY = 0.3
 _MIN_RUN = 3
 #: A run ending within this many points of a piece's end counts as reaching that end.
 _END_SLACK = 3
+#: close_small_gaps' join tolerance scale (tidy._join_tol), as the fusion calls it.
+_TOL_SCALE = 2.0
 
 
 class Piece:
@@ -137,7 +141,7 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
     return out, length
 
 
-def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = None) -> dict:
+def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = None, _rows: int | None = None) -> dict:
     """Each plane's new observations merged into its pieces, in order, in one kernel call.
 
     Parameters
@@ -146,11 +150,20 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = No
         {plane: [Piece, ...]}, the pieces now (every plane of ``new_by_plane``).
     new_by_plane : dict
         {plane: [Piece, ...]}, the new observations, merged one after the other.
+    fresh : dict, optional
+        {plane: [bool, ...]}, whether each of the plane's pieces changed since it was last
+        tidied. Given, every plane the view grew is then closed and joined as
+        :func:`~crossview.model.tidy.close_small_gaps` (given those flags) does, in the same
+        kernel call.
 
     Returns
     -------
     dict
-        {plane: (pieces after the merges, length of new contour)}, in ``new_by_plane``'s order.
+        {plane: (pieces after the merges, length of new contour)}, in ``new_by_plane``'s order;
+        with ``fresh``, {plane: (pieces, length, state)}: state 0 where the view did not grow
+        the plane (new contour, or its pieces not the same ones in the same order), 1 where
+        the plane's gaps were closed here, 2 where they are left for close_small_gaps (a spur's
+        polygon test, which shapely makes, would decide).
 
     Notes
     -----
@@ -162,11 +175,13 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = No
     """
     out = {}
     planes = []
+    close = fresh is not None
     for k, news in new_by_plane.items():
         if not news:
-            out[k] = (list(pieces_by_plane[k]), 0.0)  # (nothing new: the plane as it was)
+            out[k] = (list(pieces_by_plane[k]), 0.0) + ((_KEPT,) if close else ())  # (nothing new: as it was)
         elif len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
-            out[k] = ([news[0]], news[0].length)  # (nothing to merge into: the curve stands alone, as it is)
+            # (nothing to merge into: the curve stands alone, as it is)
+            out[k] = ([news[0]], news[0].length) + ((_TO_PYTHON,) if close else ())
         else:
             planes.append(k)
     if not planes:
@@ -182,7 +197,7 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = No
     N, Nw, Nfp, Nsig, nstarts = _columns(news)
     slot_pieces = np.array([0, *itertools.accumulate(len(pieces_by_plane[k]) for k in planes)], np.int64)
     slot_curves = np.array([0, *itertools.accumulate(len(new_by_plane[k]) for k in planes)], np.int64)
-    A, Aw, Afp, Asig, table, slot_out, slot_len = _merge_view(
+    arena, used, table, slot_out, slot_len = _merge_view(
         P, Pw, Pfp, Psig, pstarts, np.array([p.closed for p in old], np.bool_),
         np.array([codes[p.head] for p in old], np.int64), np.array([codes[p.tail] for p in old], np.int64),
         slot_pieces, N, Nw, Nfp, Nsig, nstarts, np.array([q.closed for q in news], np.bool_),
@@ -191,19 +206,24 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, _rows: int | None = No
         # (room for the pieces, the curves and a stack of both, twice; a test's ``_rows=1`` makes
         # every array grow)
         2 * (len(P) + len(N)) + 64 if _rows is None else int(_rows))
+    flags = np.array([f for k in planes for f in fresh[k]] if close else [], np.bool_)
+    A, Aw, Afp, Asig, table, slot_out, state = _finish_view(arena, used, table, slot_out, slot_len, slot_pieces, flags,
+                                                            close, _TOL_SCALE, SPUR, SPUR_SHARE, 1)
     labels = list(codes)
     rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
-    for k, n_out, length in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist()):
+    for k, n_out, length, st in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist(), state.tolist()):
         pieces = []
         for a, b, c, h, t, o, u in itertools.islice(rows, n_out):
             if o >= 0:
                 p = old[o]
-                if u:  # (folded into: its points, weights and sigmas as the fold left them)
+                if u == 1:  # (folded into: its points, weights and sigmas as the fold left them)
                     p.pts, p.w, p.sig = A[a:b], Aw[a:b], Asig[a:b]
+                elif u:  # (closed on itself, untouched before: rows a:b of its own arrays, as they are)
+                    p = Piece(p.pts[a:b], p.w[a:b], p.fp[a:b], p.sig[a:b], True, "", "")
             else:
                 p = Piece(A[a:b], Aw[a:b], Afp[a:b], Asig[a:b], bool(c), labels[h], labels[t])
             pieces.append(p)
-        out[k] = (pieces, length)
+        out[k] = (pieces, length) + ((st,) if close else ())
     return {k: out[k] for k in new_by_plane}
 
 

@@ -17,10 +17,10 @@ from typing import NamedTuple
 
 import numpy as np
 import shapely
-from numba import njit
 
 from ..errors import InputError
 from ..geometry.polyline import signed_area
+from ._close_walk import _ZONE_MAX, SPUR, SPUR_SHARE, _join_screen, _overshoot_kernel
 from ._kernels import any_far, redundancy_candidates
 from .pieces import SAME_WAY, Piece, concat_pieces, as_f64, merge_curve
 
@@ -203,59 +203,6 @@ def _ends_rows(ends: list) -> np.ndarray:
 _NO_ENDS = (np.nan,) * 8
 
 
-@njit(cache=True, nogil=True)
-def _join_screen(E, scale, new, sizes, self_tol, self_gap, spur):
-    """close_small_gaps' screen of one pass over a plane's pieces: (gaps, tols) as
-    :func:`_pair_gaps` makes them, a gap between two unchanged pieces inf (judged before);
-    and per pass (row 0: joins, row 1: trimmed overshoots) which pieces may close on
-    themselves (``own``) and which have anything to try (``todo``: ``own``, or a head within
-    the pass's reach of their tail); pieces of fewer than three points have neither."""
-    gaps, tols = _pair_gaps(E, scale)
-    n = E.shape[0]
-    for a in range(n):
-        if not new[a]:
-            for b in range(n):
-                if not new[b]:
-                    gaps[a, b] = np.inf
-    own = np.zeros((2, n), np.bool_)
-    todo = np.zeros((2, n), np.bool_)
-    for trim in range(2):
-        for a in range(n):
-            if sizes[a] < 3:
-                continue
-            reach = (spur + 1) * self_tol[a] if trim else self_tol[a]
-            own[trim, a] = new[a] and self_gap[a] <= reach
-            hit = own[trim, a]
-            for b in range(n):
-                if hit:
-                    break
-                hit = gaps[a, b] <= (3 * tols[a, b] if trim else tols[a, b])
-            todo[trim, a] = hit
-    return gaps, tols, own, todo
-
-
-@njit(cache=True, nogil=True)
-def _pair_gaps(E, scale):
-    """(gaps, tols) (n, n) from the pieces' end rows (:func:`_ends_rows`): the distance from
-    piece a's tail to piece b's head and their join tolerance (:func:`_join_tol`, with
-    np.hypot); gaps inf where a == b, and both gaps inf and tolerances -inf where either
-    piece has no ends."""
-    n = E.shape[0]
-    gaps = np.full((n, n), np.inf)
-    tols = np.full((n, n), -np.inf)
-    for a in range(n):
-        for b in range(n):
-            # (NaN anywhere, as in a row without ends, leaves the defaults: np.minimum keeps it)
-            t = scale * (E[a, 6] + E[b, 2]) + 3 * np.hypot(np.minimum(E[a, 7], E[a, 6]), np.minimum(E[b, 3], E[b, 2]))
-            if np.isfinite(t):
-                tols[a, b] = t
-            if a != b:
-                g = np.hypot(E[a, 4] - E[b, 0], E[a, 5] - E[b, 1])
-                if np.isfinite(g):
-                    gaps[a, b] = g
-    return gaps, tols
-
-
 def _doubles_back(p: Piece, q: Piece, slack: float) -> bool:
     """Whether the step from ``p``'s tail to ``q``'s head runs back, by more than ``slack``,
     against the way both ends travel (their last and first three segments): a join that
@@ -312,63 +259,6 @@ def _overshoots(p: Piece, q: Piece, tol: float, reach: float | None = None):
     i, j = _overshoot_kernel(as_f64(p.pts[-m:]), as_f64(q.pts[:m]), float(tol), float(tol if reach is None else reach),
                              len(p), len(q), p is q)
     return None if i < 0 else (int(i), int(j))
-
-
-@njit(cache=True)
-def _overshoot_kernel(P, Q, tol, reach, np_, nq, same):
-    """_overshoots on the end zones: P the last points of p, Q the first of q (at most
-    _ZONE_MAX each); (-1, -1) for none."""
-    # points of P's last stretch: walking back from its end while the path is within tol
-    na = 0
-    acc = 0.0
-    k = P.shape[0] - 1
-    while k > 0:
-        acc += np.sqrt((P[k, 0] - P[k - 1, 0]) ** 2 + (P[k, 1] - P[k - 1, 1]) ** 2)
-        if acc > tol:
-            break
-        na += 1
-        k -= 1
-    na += 1  # the end point itself (searchsorted(back, tol, "right") counts it)
-    nb = 0
-    acc = 0.0
-    for k in range(Q.shape[0] - 1):
-        acc += np.sqrt((Q[k + 1, 0] - Q[k, 0]) ** 2 + (Q[k + 1, 1] - Q[k, 1]) ** 2)
-        if acc > reach:
-            break
-        nb += 1
-    nb += 1
-    na = min(na, P.shape[0])
-    nb = min(nb, Q.shape[0])
-    if same:
-        na = min(na, np_ // 3)
-        nb = min(nb, np_ // 3)
-    else:
-        na = min(na, np_ - 2)
-        nb = min(nb, nq - 2)
-    if na < 1 or nb < 1:
-        return -1, -1
-    best = np.inf
-    bi = -1
-    bj = -1
-    for a in range(P.shape[0] - na, P.shape[0]):
-        for b in range(nb):
-            d = np.sqrt((P[a, 0] - Q[b, 0]) ** 2 + (P[a, 1] - Q[b, 1]) ** 2)
-            if d < best:
-                best = d
-                bi = a
-                bj = b
-    if best > tol:
-        return -1, -1
-    return np_ - P.shape[0] + bi, bj
-
-
-#: At most this many points of each end are searched for an overshoot.
-_ZONE_MAX = 64
-#: A spur (an end's stretch that leaves the loop and ends in nothing) is at most this many
-#: join tolerances long, measured along the piece.
-SPUR = 8.0
-#: ... and at most this share of the piece's length (a small loop is not a spur's stem).
-SPUR_SHARE = 0.1
 
 
 def _spur_cut(p: Piece, tol: float):
