@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._merge_walk import _CLOSED, _HEAD, _ORIGIN, _START, _STOP, _TAIL, _TOUCHED, _concat, _gather
+from ._merge_walk import CLOSED, HEAD, ORIGIN, START, STOP, TAIL, TOUCHED, concat_rows, gather_rows
 
 #: At most this many points of each end are searched for an overshoot.
 _ZONE_MAX = 64
@@ -143,7 +143,8 @@ def _overshoot_kernel(P, Q, tol, reach, np_, nq, same):
     return np_ - P.shape[0] + bi, bj
 
 
-@njit(cache=True, nogil=True)
+# (the small helpers are inlined: finish_view compiled in 13 s so, 15-16 s without)
+@njit(cache=True, nogil=True, inline="always")
 def _zone(arena, a, b, backwards):
     """Points a:b of the arena as a fresh (m, 2) array, in reverse order when ``backwards``."""
     Z = np.empty((b - a, 2))
@@ -154,7 +155,7 @@ def _zone(arena, a, b, backwards):
     return Z
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _overshoots(arena, p0, p1, q0, q1, tol, reach, same):
     """tidy._overshoots of the pieces at rows p0:p1 and q0:q1."""
     m = _ZONE_MAX
@@ -185,7 +186,7 @@ def _spur_to_judge(arena, p0, p1, tol, spur, spur_share, length):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _doubles_back(arena, p0, p1, q0, q1, slack):
     """tidy._doubles_back of the pieces at rows p0:p1 and q0:q1."""
     gx, gy = arena[q0, 0] - arena[p1 - 1, 0], arena[q0, 1] - arena[p1 - 1, 1]
@@ -198,7 +199,7 @@ def _doubles_back(arena, p0, p1, q0, q1, slack):
     return back_t and back_h
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _length(arena, a, b):
     """The open polyline's length through points a:b (kernels.polyline_length's sum)."""
     total = 0.0
@@ -207,7 +208,7 @@ def _length(arena, a, b):
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _join_tol(E, a, b, scale):
     """tidy._join_tol from piece a's tail to piece b's head (end rows E)."""
     return scale * (E[a, 6] + E[b, 2]) + 3 * math.hypot(min(E[a, 7], E[a, 6]), min(E[b, 3], E[b, 2]))
@@ -230,9 +231,9 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
         self_tol = np.full(n, -np.inf)
         self_gap = np.full(n, np.inf)
         for a in range(n):
-            s0, s1 = out[a, _START], out[a, _STOP]
+            s0, s1 = out[a, START], out[a, STOP]
             sizes[a] = s1 - s0
-            if out[a, _CLOSED] == 0 and s1 - s0 >= 2:
+            if out[a, CLOSED] == 0 and s1 - s0 >= 2:
                 t = s1 - 1  # (the rows' columns: x, y, weight, footprint, sigma)
                 E[a, 0], E[a, 1], E[a, 2], E[a, 3] = arena[s0, 0], arena[s0, 1], arena[s0, 3], arena[s0, 4]
                 E[a, 4], E[a, 5], E[a, 6], E[a, 7] = arena[t, 0], arena[t, 1], arena[t, 3], arena[t, 4]
@@ -243,7 +244,7 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
             for a in range(n):
                 if not todos[trim, a]:
                     continue
-                p0, p1 = out[a, _START], out[a, _STOP]
+                p0, p1 = out[a, START], out[a, STOP]
                 tol, gap = self_tol[a], self_gap[a]
                 if owns[trim, a] and _length(arena, p0, p1) > 4 * tol:
                     i, j = -1, -1
@@ -256,13 +257,13 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                         if i < 0 and _spur_to_judge(arena, p0, p1, tol, spur, spur_share, _length(arena, p0, p1)):
                             return work.copy(), arena, used, False
                     if i >= 0:
-                        if out[a, _ORIGIN] >= 0 and out[a, _TOUCHED] == 0:
+                        if out[a, ORIGIN] >= 0 and out[a, TOUCHED] == 0:
                             base[a] = p0  # (made from the input piece's own arrays)
-                            out[a, _TOUCHED] = _SUB
-                        elif out[a, _TOUCHED] != _SUB:
-                            out[a, _ORIGIN] = -1
-                        out[a, _START], out[a, _STOP] = p0 + j, p0 + i + 1
-                        out[a, _CLOSED], out[a, _HEAD], out[a, _TAIL] = 1, empty, empty
+                            out[a, TOUCHED] = _SUB
+                        elif out[a, TOUCHED] != _SUB:
+                            out[a, ORIGIN] = -1
+                        out[a, START], out[a, STOP] = p0 + j, p0 + i + 1
+                        out[a, CLOSED], out[a, HEAD], out[a, TAIL] = 1, empty, empty
                         fr[a] = True
                         changed = True
                         break
@@ -270,7 +271,7 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                 for b in range(n):
                     if not (gaps[a, b] <= (3 * tols[a, b] if trim else tols[a, b])):
                         continue
-                    q0, q1 = out[b, _START], out[b, _STOP]
+                    q0, q1 = out[b, START], out[b, STOP]
                     tol = _join_tol(E, a, b, scale)
                     i, j = -1, -1
                     if trim:
@@ -278,10 +279,10 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                     elif not _doubles_back(arena, p0, p1, q0, q1, E[a, 6] + E[b, 2]):
                         i, j = p1 - p0 - 1, 0
                     if i >= 0:
-                        head, tail = out[a, _HEAD], out[b, _TAIL]
-                        arena, used, start = _concat(arena, used, p0, p0 + i + 1, q0 + j, q1)
-                        out[a, _START], out[a, _STOP], out[a, _CLOSED] = start, used, 0
-                        out[a, _HEAD], out[a, _TAIL], out[a, _ORIGIN], out[a, _TOUCHED] = head, tail, -1, 0
+                        head, tail = out[a, HEAD], out[b, TAIL]
+                        arena, used, start = concat_rows(arena, used, p0, p0 + i + 1, q0 + j, q1)
+                        out[a, START], out[a, STOP], out[a, CLOSED] = start, used, 0
+                        out[a, HEAD], out[a, TAIL], out[a, ORIGIN], out[a, TOUCHED] = head, tail, -1, 0
                         fr[a] = True
                         for c in range(b, n - 1):
                             for col in range(7):
@@ -297,9 +298,9 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                 break
     out = out[:n].copy()
     for a in range(n):
-        if out[a, _TOUCHED] == _SUB:
-            out[a, _START] -= base[a]
-            out[a, _STOP] -= base[a]
+        if out[a, TOUCHED] == _SUB:
+            out[a, START] -= base[a]
+            out[a, STOP] -= base[a]
     return out, arena, used, True
 
 
@@ -326,12 +327,12 @@ def finish_view(arena, used, table, slot_out, slot_len, slot_pieces, fresh, clos
             K = rows.shape[0]
             same = K == slot_pieces[s + 1] - slot_pieces[s]
             for i in range(K):
-                same = same and rows[i, _ORIGIN] == slot_pieces[s] + i
+                same = same and rows[i, ORIGIN] == slot_pieces[s] + i
             if slot_len[s] > 0 or not same:
                 fr = np.ones(K, np.bool_)
                 for i in range(K):
-                    if rows[i, _ORIGIN] >= 0 and rows[i, _TOUCHED] == 0:
-                        fr[i] = fresh[rows[i, _ORIGIN]]
+                    if rows[i, ORIGIN] >= 0 and rows[i, TOUCHED] == 0:
+                        fr[i] = fresh[rows[i, ORIGIN]]
                 closed, arena, used, done = _close_plane(arena, used, rows, fr, scale, spur, spur_share, empty)
                 state[s] = CLOSED_HERE if done else TO_PYTHON
                 rows = closed
@@ -343,9 +344,9 @@ def finish_view(arena, used, table, slot_out, slot_len, slot_pieces, fresh, clos
         table = merged[:m]
     pick = np.empty(table.shape[0], np.bool_)
     for i in range(table.shape[0]):
-        pick[i] = table[i, _ORIGIN] < 0 or table[i, _TOUCHED] == 1
-    P, Pw, Pfp, Psig, starts = _gather(arena, table, pick)
+        pick[i] = table[i, ORIGIN] < 0 or table[i, TOUCHED] == 1
+    P, Pw, Pfp, Psig, starts = gather_rows(arena, table, pick)
     for i in range(table.shape[0]):
-        if table[i, _TOUCHED] != _SUB:
-            table[i, _START], table[i, _STOP] = starts[i], starts[i + 1]
+        if table[i, TOUCHED] != _SUB:
+            table[i, START], table[i, STOP] = starts[i], starts[i + 1]
     return P, Pw, Pfp, Psig, table, slot_out, state

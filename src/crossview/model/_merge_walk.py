@@ -29,7 +29,7 @@ from numba import njit
 from ._kernels import merge_core, polyline_length
 
 # the piece table's columns
-_START, _STOP, _CLOSED, _HEAD, _TAIL, _ORIGIN, _TOUCHED = range(7)
+START, STOP, CLOSED, HEAD, TAIL, ORIGIN, TOUCHED = range(7)
 
 
 @njit(cache=True, nogil=True)
@@ -67,7 +67,7 @@ def _slice(a, b, n):
 
 
 @njit(cache=True, nogil=True)
-def _concat(arena, used, a0, a1, b0, b1):
+def concat_rows(arena, used, a0, a1, b0, b1):
     """Rows a0:a1 then b0:b1 as one new range at the arena's end: (arena, used, start)."""
     arena = _room(arena, used, (a1 - a0) + (b1 - b0))
     start = used
@@ -108,20 +108,20 @@ def _walk(work, u0, n, head, tail, runs, index_of, npts, arena, used, end_slack,
             if chain >= 0:
                 # extends the chain's piece: concat(it, free.sub(1, len(free))), its tail the run's
                 a, b = _slice(1, fe - fs, fe - fs)
-                arena, used, start = _concat(arena, used, res[chain, _START], res[chain, _STOP], fs + a, fs + b)
-                res[chain, _START], res[chain, _STOP], res[chain, _CLOSED] = start, used, 0
-                res[chain, _TAIL], res[chain, _ORIGIN] = ft, -1
+                arena, used, start = concat_rows(arena, used, res[chain, START], res[chain, STOP], fs + a, fs + b)
+                res[chain, START], res[chain, STOP], res[chain, CLOSED] = start, used, 0
+                res[chain, TAIL], res[chain, ORIGIN] = ft, -1
             else:
-                pending[0, _START], pending[0, _STOP], pending[0, _CLOSED] = fs, fe, 0
-                pending[0, _HEAD], pending[0, _TAIL], pending[0, _ORIGIN], pending[0, _TOUCHED] = (
+                pending[0, START], pending[0, STOP], pending[0, CLOSED] = fs, fe, 0
+                pending[0, HEAD], pending[0, TAIL], pending[0, ORIGIN], pending[0, TOUCHED] = (
                     missing if i0 > 0 else head), ft, -1, 0
                 has_pending = True
             continue
         j0 = index_of[i0]
         j1 = index_of[i1 - 1]
-        open_k = work[k, _CLOSED] == 0
+        open_k = work[k, CLOSED] == 0
         at_head = open_k and j0 <= end_slack
-        at_tail = open_k and j1 >= work[k, _STOP] - work[k, _START] - 1 - end_slack
+        at_tail = open_k and j1 >= work[k, STOP] - work[k, START] - 1 - end_slack
         if not alive[k]:
             # k was joined onto another piece earlier in this walk: its tail is that piece's
             if has_pending:
@@ -135,35 +135,35 @@ def _walk(work, u0, n, head, tail, runs, index_of, npts, arena, used, end_slack,
                 pass  # k's head was extended earlier in this walk: this run lies along what it covers
             elif at_head and chain < 0:
                 # extends k's head: concat(pending.sub(0, len - 1), k.sub(j0, len)), its head the run's
-                L = pending[0, _STOP] - pending[0, _START]
+                L = pending[0, STOP] - pending[0, START]
                 a, b = _slice(0, L - 1, L)
-                Lk = res[k, _STOP] - res[k, _START]
+                Lk = res[k, STOP] - res[k, START]
                 c, d = _slice(j0, Lk, Lk)
-                arena, used, start = _concat(arena, used, pending[0, _START] + a, pending[0, _START] + b,
-                                             res[k, _START] + c, res[k, _START] + d)
+                arena, used, start = concat_rows(arena, used, pending[0, START] + a, pending[0, START] + b,
+                                             res[k, START] + c, res[k, START] + d)
                 # (an empty part drops out: with none of k left, the tail is the run's sub's)
-                res[k, _TAIL] = res[k, _TAIL] if d > c else missing
-                res[k, _START], res[k, _STOP], res[k, _CLOSED] = start, used, 0
-                res[k, _HEAD], res[k, _ORIGIN] = pending[0, _HEAD], -1
+                res[k, TAIL] = res[k, TAIL] if d > c else missing
+                res[k, START], res[k, STOP], res[k, CLOSED] = start, used, 0
+                res[k, HEAD], res[k, ORIGIN] = pending[0, HEAD], -1
                 shift[k] += L - 1 - j0
             else:
                 _copy_rows(res, count, pending, 0, 1)
                 count += 1
             has_pending = False
         if chain >= 0 and at_head:
-            Lk = res[k, _STOP] - res[k, _START]
+            Lk = res[k, STOP] - res[k, START]
             a, b = _slice(j0 + shift[k] + 1, Lk, Lk)
             if chain == k:
                 # back at its own head: the loop, without the head points observed again
-                res[k, _START], res[k, _STOP] = res[k, _START] + a, res[k, _START] + b
-                res[k, _CLOSED], res[k, _HEAD], res[k, _TAIL], res[k, _ORIGIN] = 1, empty, empty, -1
+                res[k, START], res[k, STOP] = res[k, START] + a, res[k, START] + b
+                res[k, CLOSED], res[k, HEAD], res[k, TAIL], res[k, ORIGIN] = 1, empty, empty, -1
                 chain = -1
                 continue
             # the chain's piece reached this piece's head: join them
-            arena, used, start = _concat(arena, used, res[chain, _START], res[chain, _STOP], res[k, _START] + a,
-                                         res[k, _START] + b)
-            res[chain, _START], res[chain, _STOP], res[chain, _CLOSED] = start, used, 0
-            res[chain, _TAIL], res[chain, _ORIGIN] = res[k, _TAIL], -1
+            arena, used, start = concat_rows(arena, used, res[chain, START], res[chain, STOP], res[k, START] + a,
+                                         res[k, START] + b)
+            res[chain, START], res[chain, STOP], res[chain, CLOSED] = start, used, 0
+            res[chain, TAIL], res[chain, ORIGIN] = res[k, TAIL], -1
             alive[k] = False
             joined_into[k] = chain
             chain = chain if at_tail else -1
@@ -174,7 +174,7 @@ def _walk(work, u0, n, head, tail, runs, index_of, npts, arena, used, end_slack,
         count += 1
     m = 0
     for i in range(count):
-        if alive[i] and res[i, _STOP] - res[i, _START] >= 2:
+        if alive[i] and res[i, STOP] - res[i, START] >= 2:
             for j in range(7):
                 res[m, j] = res[i, j]
             m += 1
@@ -186,19 +186,19 @@ def _two_or_more(work):
     """The table's pieces of two points or more (itself when all are)."""
     m = 0
     for i in range(work.shape[0]):
-        m += work[i, _STOP] - work[i, _START] >= 2
+        m += work[i, STOP] - work[i, START] >= 2
     if m == work.shape[0]:
         return work
     out = np.empty((m, 7), np.int64)
     m = 0
     for i in range(work.shape[0]):
-        if work[i, _STOP] - work[i, _START] >= 2:
+        if work[i, STOP] - work[i, START] >= 2:
             m = _copy_rows(out, m, work, i, i + 1)
     return out
 
 
 @njit(cache=True, nogil=True)
-def _gather(arena, table, pick):
+def gather_rows(arena, table, pick):
     """The rows of the table's pieces ``pick`` (bool, one a piece) as contiguous columns
     (points (m, 2), weights, footprints, sigmas) and each piece's start in them (K + 1,),
     an empty range for a piece not picked."""
@@ -206,7 +206,7 @@ def _gather(arena, table, pick):
     m = 0
     for i in range(K):
         if pick[i]:
-            m += table[i, _STOP] - table[i, _START]
+            m += table[i, STOP] - table[i, START]
     P = np.empty((m, 2))
     Pw = np.empty(m)
     Pfp = np.empty(m)
@@ -216,7 +216,7 @@ def _gather(arena, table, pick):
     for i in range(K):
         starts[i] = g
         if pick[i]:
-            for j in range(table[i, _START], table[i, _STOP]):
+            for j in range(table[i, START], table[i, STOP]):
                 P[g, 0] = arena[j, 0]
                 P[g, 1] = arena[j, 1]
                 Pw[g] = arena[j, 2]
@@ -271,10 +271,10 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
         for k in range(slot_pieces[s], slot_pieces[s + 1]):
             if pstarts[k + 1] - pstarts[k] < 2:
                 continue
-            work[i, _START] = used
+            work[i, START] = used
             arena, used = _put(arena, used, P, Pw, Pfp, Psig, pstarts[k], pstarts[k + 1])
-            work[i, _STOP], work[i, _CLOSED], work[i, _HEAD], work[i, _TAIL] = used, pclosed[k], phead[k], ptail[k]
-            work[i, _ORIGIN] = k
+            work[i, STOP], work[i, CLOSED], work[i, HEAD], work[i, TAIL] = used, pclosed[k], phead[k], ptail[k]
+            work[i, ORIGIN] = k
             i += 1
         total = 0.0
         for c in range(slot_curves[s], slot_curves[s + 1]):
@@ -284,16 +284,16 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
             if work.shape[0] == 0:
                 # nothing to merge into: the curve stands alone, as it is
                 work = np.zeros((1, 7), np.int64)
-                work[0, _START] = used
+                work[0, START] = used
                 arena, used = _put(arena, used, N, Nw, Nfp, Nsig, c0, c1)
-                work[0, _STOP], work[0, _CLOSED], work[0, _HEAD], work[0, _TAIL] = used, nclosed[c], nhead[c], ntail[c]
-                work[0, _ORIGIN] = -1
+                work[0, STOP], work[0, CLOSED], work[0, HEAD], work[0, TAIL] = used, nclosed[c], nhead[c], ntail[c]
+                work[0, ORIGIN] = -1
                 total += polyline_length(N[c0:c1], nclosed[c])
                 continue
-            Q, Qw, Qfp, Qsig, starts = _gather(arena, work, np.ones(work.shape[0], np.bool_))
+            Q, Qw, Qfp, Qsig, starts = gather_rows(arena, work, np.ones(work.shape[0], np.bool_))
             closed = np.empty(work.shape[0], np.bool_)
             for i in range(work.shape[0]):
-                closed[i] = work[i, _CLOSED] != 0
+                closed[i] = work[i, CLOSED] != 0
             npts = N[c0:c1]
             runs, index_of = merge_core(npts, Nw[c0:c1], Nfp[c0:c1], Nsig[c0:c1], Q, Qw, Qfp, Qsig, starts, closed,
                                         same_way, min_run, end_slack)
@@ -301,10 +301,10 @@ def merge_view(P, Pw, Pfp, Psig, pstarts, pclosed, phead, ptail, slot_pieces, N,
             base = used
             arena, used = _put(arena, used, Q, Qw, Qfp, Qsig, 0, Q.shape[0])
             for i in range(work.shape[0]):
-                work[i, _START], work[i, _STOP] = base + starts[i], base + starts[i + 1]
+                work[i, START], work[i, STOP] = base + starts[i], base + starts[i + 1]
             for r in range(runs.shape[0]):
                 if runs[r, 0] == 1:
-                    work[runs[r, 1], _TOUCHED] = 1
+                    work[runs[r, 1], TOUCHED] = 1
             if runs.shape[0] == 1 and runs[0, 0] == 1:
                 continue  # all of it seen before, along one piece: folded in
             # the curve's own copy, which its free runs are taken from

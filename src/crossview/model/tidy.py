@@ -100,7 +100,11 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
     running past a tip, both ends overshooting), the overshoots are cut and the rest joined.
 
     ``fresh`` (a function of a piece; default: every piece is) says which pieces changed
-    since the plane was last tidied: pairs of unchanged pieces were judged then."""
+    since the plane was last tidied: pairs of unchanged pieces were judged then.
+
+    A view's fusion runs this rule in the merge's kernel call
+    (:func:`~crossview.model._close_walk.finish_view`, the same tests in the same order) and
+    calls it here only for the planes a spur's polygon test decides, and after carving."""
     out = list(pieces)
     known = {}  # id -> (piece, its end values): pieces the loop did not replace keep theirs
     if len(out) <= _SCREEN_MAX and not _may_join(out, known, tol_scale, fresh):
