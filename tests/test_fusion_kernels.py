@@ -81,7 +81,7 @@ def test_the_tail_to_head_gaps_are_np_hypot_of_the_ends(scale):
             v = rng.normal(0, 3, 8) * 10.0 ** rng.uniform(-3, 1, 8)
             v[[2, 3, 6, 7]] = np.abs(v[[2, 3, 6, 7]])
             ends.append(None if rng.random() < 0.2 else tidy._Ends(*v.tolist()))
-        gaps, tols = _close_walk._pair_gaps(tidy._ends_rows(ends), scale)
+        gaps, tols = _close_walk.pair_gaps(tidy._ends_rows(ends), scale)
         for a, e in enumerate(ends):
             for b, f in enumerate(ends):
                 if e is None or f is None:
@@ -107,9 +107,9 @@ def test_the_join_screen_is_its_array_definition():
         sizes = rng.choice([2, 3, 9], n)
         self_tol = np.array([tidy._join_tol(e, e) if e is not None else -np.inf for e in ends])
         self_gap = np.array([math.hypot(e.tx - e.hx, e.ty - e.hy) if e is not None else np.inf for e in ends])
-        gaps, tols, own, todo = tidy._join_screen(tidy._ends_rows(ends), 2.0, new, sizes, self_tol, self_gap,
+        gaps, tols, own, todo = _close_walk.join_screen(tidy._ends_rows(ends), 2.0, new, sizes, self_tol, self_gap,
                                                   tidy.SPUR)
-        want_gaps, want_tols = _close_walk._pair_gaps(tidy._ends_rows(ends), 2.0)
+        want_gaps, want_tols = _close_walk.pair_gaps(tidy._ends_rows(ends), 2.0)
         want_gaps[~new[:, None] & ~new[None, :]] = np.inf
         assert np.array_equal(gaps, want_gaps) and np.array_equal(tols, want_tols)
         for trim in (0, 1):

@@ -2,14 +2,14 @@
 --record``; read by _warmup.py)."""
 
 SIGNATURES = {
-    'crossview.model._close_walk:_join_screen': [
-        "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",
-    ],
-    'crossview.model._close_walk:_overshoot_kernel': [
-        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
-    ],
     'crossview.model._close_walk:finish_view': [
         "(Array(float64, 2, 'C', False, aligned=True), int64, Array(int64, 2, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), bool, float64, float64, float64, int64)",
+    ],
+    'crossview.model._close_walk:join_screen': [
+        "(Array(float64, 2, 'C', False, aligned=True), float64, Array(bool, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64)",
+    ],
+    'crossview.model._close_walk:overshoot_kernel': [
+        "(Array(float64, 2, 'C', True, aligned=True), Array(float64, 2, 'C', True, aligned=True), float64, float64, int64, int64, bool)",
     ],
     'crossview.model._kernels:_nearest_segment': [
         "(float64, float64, Array(float64, 2, 'C', True, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(float64, 2, 'C', False, aligned=True), int64, int64, int64, float64, float64)",

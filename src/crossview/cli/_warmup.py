@@ -39,7 +39,7 @@ _COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._merg
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,
          "crossview.model._kernels:observation_weights": 0.6,
          "crossview.model.pieces:_dp_kept_many": 2.0, "crossview.model._kernels:redundancy_candidates": 1.0,
-         "crossview.model._close_walk:_join_screen": 0.7, "crossview.planning.occlusion:_blocked": 0.8}
+         "crossview.model._close_walk:join_screen": 0.7, "crossview.planning.occlusion:_blocked": 0.8}
 
 
 def _dispatcher(key: str):

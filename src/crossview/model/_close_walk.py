@@ -27,7 +27,7 @@ from numba import njit
 from ._merge_walk import CLOSED, HEAD, ORIGIN, START, STOP, TAIL, TOUCHED, concat_rows, gather_rows
 
 #: At most this many points of each end are searched for an overshoot.
-_ZONE_MAX = 64
+ZONE_MAX = 64
 #: A spur (an end's stretch that leaves the loop and ends in nothing) is at most this many
 #: join tolerances long, measured along the piece.
 SPUR = 8.0
@@ -43,13 +43,13 @@ _SUB = 2
 
 
 @njit(cache=True, nogil=True)
-def _join_screen(E, scale, new, sizes, self_tol, self_gap, spur):
+def join_screen(E, scale, new, sizes, self_tol, self_gap, spur):
     """close_small_gaps' screen of one pass over a plane's pieces: (gaps, tols) as
-    :func:`_pair_gaps` makes them, a gap between two unchanged pieces inf (judged before);
+    :func:`pair_gaps` makes them, a gap between two unchanged pieces inf (judged before);
     and per pass (row 0: joins, row 1: trimmed overshoots) which pieces may close on
     themselves (``own``) and which have anything to try (``todo``: ``own``, or a head within
     the pass's reach of their tail); pieces of fewer than three points have neither."""
-    gaps, tols = _pair_gaps(E, scale)
+    gaps, tols = pair_gaps(E, scale)
     n = E.shape[0]
     for a in range(n):
         if not new[a]:
@@ -74,7 +74,7 @@ def _join_screen(E, scale, new, sizes, self_tol, self_gap, spur):
 
 
 @njit(cache=True, nogil=True)
-def _pair_gaps(E, scale):
+def pair_gaps(E, scale):
     """(gaps, tols) (n, n) from the pieces' end rows (tidy._ends_rows): the distance from
     piece a's tail to piece b's head and their join tolerance (tidy._join_tol, with
     np.hypot); gaps inf where a == b, and both gaps inf and tolerances -inf where either
@@ -96,9 +96,9 @@ def _pair_gaps(E, scale):
 
 
 @njit(cache=True)
-def _overshoot_kernel(P, Q, tol, reach, np_, nq, same):
+def overshoot_kernel(P, Q, tol, reach, np_, nq, same):
     """tidy._overshoots on the end zones: P the last points of p, Q the first of q (at most
-    _ZONE_MAX each); (-1, -1) for none."""
+    ZONE_MAX each); (-1, -1) for none."""
     # points of P's last stretch: walking back from its end while the path is within tol
     na = 0
     acc = 0.0
@@ -158,10 +158,10 @@ def _zone(arena, a, b, backwards):
 @njit(cache=True, nogil=True, inline="always")
 def _overshoots(arena, p0, p1, q0, q1, tol, reach, same):
     """tidy._overshoots of the pieces at rows p0:p1 and q0:q1."""
-    m = _ZONE_MAX
+    m = ZONE_MAX
     P = _zone(arena, max(p1 - m, p0), p1, False)
     Q = _zone(arena, q0, min(q0 + m, q1), False)
-    return _overshoot_kernel(P, Q, tol, reach, p1 - p0, q1 - q0, same)
+    return overshoot_kernel(P, Q, tol, reach, p1 - p0, q1 - q0, same)
 
 
 @njit(cache=True, nogil=True)
@@ -172,7 +172,7 @@ def _spur_to_judge(arena, p0, p1, tol, spur, spur_share, length):
     if n < 9:
         return False
     reach = min(spur * tol, spur_share * length)
-    m = _ZONE_MAX
+    m = ZONE_MAX
     for side in range(2):
         if side == 0:
             P = _zone(arena, max(p1 - m, p0), p1, False)
@@ -180,7 +180,7 @@ def _spur_to_judge(arena, p0, p1, tol, spur, spur_share, length):
         else:  # (the reversed piece: its last points are the piece's first, backwards)
             P = _zone(arena, p0, min(p0 + m, p1), True)
             Q = _zone(arena, max(p1 - m, p0), p1, True)
-        i, j = _overshoot_kernel(P, Q, tol, reach, n, n, True)
+        i, j = overshoot_kernel(P, Q, tol, reach, n, n, True)
         if i >= 0 and j >= 2:  # (the spur's points: j either way)
             return True
     return False
@@ -239,7 +239,7 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                 E[a, 4], E[a, 5], E[a, 6], E[a, 7] = arena[t, 0], arena[t, 1], arena[t, 3], arena[t, 4]
                 self_tol[a] = _join_tol(E, a, a, scale)
                 self_gap[a] = math.hypot(E[a, 4] - E[a, 0], E[a, 5] - E[a, 1])
-        gaps, tols, owns, todos = _join_screen(E, scale, fr[:n], sizes, self_tol, self_gap, spur)
+        gaps, tols, owns, todos = join_screen(E, scale, fr[:n], sizes, self_tol, self_gap, spur)
         for trim in range(2):
             for a in range(n):
                 if not todos[trim, a]:

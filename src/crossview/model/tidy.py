@@ -20,7 +20,7 @@ import shapely
 
 from ..errors import InputError
 from ..geometry.polyline import signed_area
-from ._close_walk import _ZONE_MAX, SPUR, SPUR_SHARE, _join_screen, _overshoot_kernel
+from ._close_walk import ZONE_MAX, SPUR, SPUR_SHARE, join_screen, overshoot_kernel
 from ._kernels import any_far, redundancy_candidates
 from .pieces import SAME_WAY, Piece, concat_pieces, as_f64, merge_curve
 
@@ -123,7 +123,7 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
         self_gap = np.array([math.hypot(e.tx - e.hx, e.ty - e.hy) if e is not None else np.inf for e in ends])
         # each pass's pieces with something to try (todo): a chance to close on themselves
         # (own), or heads near their tail; pairs of unchanged pieces were judged before
-        gaps, tols, owns, todos = _join_screen(_ends_rows(ends), float(tol_scale),
+        gaps, tols, owns, todos = join_screen(_ends_rows(ends), float(tol_scale),
                                                np.array(_fresh_flags(out, fresh), bool),
                                                np.array([len(p) for p in out], np.int64), self_tol, self_gap, SPUR)
         for trim in (False, True):
@@ -258,9 +258,9 @@ def _overshoots(p: Piece, q: Piece, tol: float, reach: float | None = None):
     """(i, j): the closest pair of a vertex of ``p``'s last stretch (``tol`` long along the
     piece) and one of ``q``'s first (``reach``, default ``tol``, long), when within ``tol`` of
     each other, leaving each piece at least three points; else None."""
-    m = _ZONE_MAX
+    m = ZONE_MAX
     # the end zones are a few points long: never walk whole pieces
-    i, j = _overshoot_kernel(as_f64(p.pts[-m:]), as_f64(q.pts[:m]), float(tol), float(tol if reach is None else reach),
+    i, j = overshoot_kernel(as_f64(p.pts[-m:]), as_f64(q.pts[:m]), float(tol), float(tol if reach is None else reach),
                              len(p), len(q), p is q)
     return None if i < 0 else (int(i), int(j))
 
