@@ -25,9 +25,9 @@ import itertools
 import numpy as np
 from numba import njit
 
-from ._kernels import polyline_length
 from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TO_PYTHON as _TO_PYTHON
 from ._close_walk import finish_view as _finish_view
+from ._kernels import polyline_length
 from ._merge_walk import merge_view as _merge_view
 
 __all__ = ["Piece", "compact_pieces", "merge_curve", "merge_view"]
@@ -161,9 +161,9 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
     dict
         {plane: (pieces after the merges, length of new contour)}, in ``new_by_plane``'s order;
         with ``fresh``, {plane: (pieces, length, state)}: state 0 where the view did not grow
-        the plane (new contour, or its pieces not the same ones in the same order), 1 where
-        the plane's gaps were closed here, 2 where they are left for close_small_gaps (a spur's
-        polygon test, which shapely makes, would decide).
+        the plane (no new contour, and the same pieces in the same order: nothing to tidy), 1
+        where the plane's gaps were closed here, 2 where they are left for close_small_gaps (a
+        spur's polygon test, which shapely makes, would decide).
 
     Notes
     -----

@@ -124,8 +124,8 @@ def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
         # each pass's pieces with something to try (todo): a chance to close on themselves
         # (own), or heads near their tail; pairs of unchanged pieces were judged before
         gaps, tols, owns, todos = join_screen(_ends_rows(ends), float(tol_scale),
-                                               np.array(_fresh_flags(out, fresh), bool),
-                                               np.array([len(p) for p in out], np.int64), self_tol, self_gap, SPUR)
+                                              np.array(_fresh_flags(out, fresh), bool),
+                                              np.array([len(p) for p in out], np.int64), self_tol, self_gap, SPUR)
         for trim in (False, True):
             own = owns[int(trim)]
             for a in np.flatnonzero(todos[int(trim)]).tolist():
