@@ -33,6 +33,8 @@ ZONE_MAX = 64
 SPUR = 8.0
 #: ... and at most this share of the piece's length (a small loop is not a spur's stem).
 SPUR_SHARE = 0.1
+#: Ends join within this many footprints of each other (plus three sigmas: tidy._join_tol).
+TOL_SCALE = 2.0
 
 #: The plane states :func:`finish_view` returns: left as it was (the view did not grow it),
 #: closed here, left for close_small_gaps in Python.

@@ -270,7 +270,7 @@ class CrossSectionModel:
             # appeared, and the tidy rules, which judge ends and extents, have nothing new.
             if state != KEPT:
                 grew.add(k)
-                fresh = self._changed(k)
+                fresh = changed[k]  # (the same pieces' record as the merge was given: nothing tidied since)
                 if state == TO_PYTHON:
                     pieces = close_small_gaps(pieces, fresh=fresh)
                 # fragments outside a loop wait for the views' free space (spliced after carving)

@@ -25,7 +25,7 @@ import itertools
 import numpy as np
 from numba import njit
 
-from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TO_PYTHON as _TO_PYTHON
+from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TOL_SCALE, TO_PYTHON as _TO_PYTHON
 from ._close_walk import finish_view as _finish_view
 from ._kernels import polyline_length
 from ._merge_walk import merge_view as _merge_view
@@ -38,8 +38,6 @@ SAME_WAY = 0.3
 _MIN_RUN = 3
 #: A run ending within this many points of a piece's end counts as reaching that end.
 _END_SLACK = 3
-#: close_small_gaps' join tolerance scale (tidy._join_tol), as the fusion calls it.
-_TOL_SCALE = 2.0
 
 
 class Piece:
@@ -208,7 +206,7 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
         2 * (len(P) + len(N)) + 64 if _rows is None else int(_rows))
     flags = np.array([f for k in planes for f in fresh[k]] if close else [], np.bool_)
     A, Aw, Afp, Asig, table, slot_out, state = _finish_view(arena, used, table, slot_out, slot_len, slot_pieces, flags,
-                                                            close, _TOL_SCALE, SPUR, SPUR_SHARE, 1)
+                                                            close, TOL_SCALE, SPUR, SPUR_SHARE, 1)
     labels = list(codes)
     rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
     for k, n_out, length, st in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist(), state.tolist()):

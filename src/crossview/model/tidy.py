@@ -20,7 +20,7 @@ import shapely
 
 from ..errors import InputError
 from ..geometry.polyline import signed_area
-from ._close_walk import ZONE_MAX, SPUR, SPUR_SHARE, join_screen, overshoot_kernel
+from ._close_walk import ZONE_MAX, SPUR, SPUR_SHARE, TOL_SCALE, join_screen, overshoot_kernel
 from ._kernels import any_far, redundancy_candidates
 from .pieces import SAME_WAY, Piece, concat_pieces, as_f64, merge_curve
 
@@ -93,7 +93,7 @@ def _redundancy_candidates(pieces: list, new: list) -> np.ndarray:
                                  np.array([q.closed for q in pieces], bool), np.array(new, bool))
 
 
-def close_small_gaps(pieces: list, tol_scale: float = 2.0, fresh=None) -> list:
+def close_small_gaps(pieces: list, tol_scale: float = TOL_SCALE, fresh=None) -> list:
     """Close a piece whose tail lies within its ends' tolerance of its own head; join
     tail-to-head neighbours. Where the ends themselves are farther apart but the last and
     first stretches of one tolerance's length pass within it (a silhouette's mixed pixels
@@ -222,7 +222,7 @@ def _doubles_back(p: Piece, q: Piece, slack: float) -> bool:
     return back_t and back_h
 
 
-def _join_tol(e: "_Ends", f: "_Ends", scale: float = 2.0) -> float:
+def _join_tol(e: "_Ends", f: "_Ends", scale: float = TOL_SCALE) -> float:
     """The join tolerance from the tail of the piece with end values ``e`` to the head of the
     one with ``f`` (:class:`_Ends`): ``scale`` times the two footprints plus three of
     their combined sigmas, each sigma at most its footprint.
