@@ -266,6 +266,55 @@ def test_a_views_planes_merged_in_one_call_are_those_merged_one_curve_at_a_time(
     assert list(together) == list(new)
 
 
+def test_a_views_planes_merged_in_two_halves_on_two_threads_are_those_merged_in_one_call(monkeypatch):
+    """The merge splits a large view's planes in two halves run on two threads: cut anywhere,
+    with and without the close step, every plane's pieces, lengths and states are those of one
+    call, and the point-balanced cut leaves halves within one plane's points of each other."""
+    from pathlib import Path
+
+    import crossview as cv
+    from crossview.model import pieces as pieces_module
+    from crossview.model.observe import observations, range_sigma
+    from crossview.model.pieces import merge_view
+
+    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
+    planes = cv.parse_planes("z:1:59:4")
+    views = scene.scan()
+    model = cv.CrossSectionModel(planes)
+    model.update(views[0])
+    v = views[1]
+    new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+    have = {k: list(model._pieces[k]) for k in new}
+    fresh = {k: [bool(i % 2) for i in range(len(ps))] for k, ps in have.items()}
+
+    def run(cut, close):
+        monkeypatch.setattr(pieces_module, "_halves", lambda *a: cut)
+        return merge_view({k: [p.copy() for p in ps] for k, ps in have.items()}, new, fresh if close else None)
+
+    merged = [k for k in new if new[k] and any(len(p) >= 2 for p in have[k])]
+    assert len(merged) >= 4, "the test needs several planes the kernel merges"
+    submitted = []
+    real = pieces_module.worker
+    monkeypatch.setattr(pieces_module, "worker", lambda purpose: submitted.append(purpose) or real(purpose))
+    for close in (False, True):
+        whole = run(None, close)
+        for cut in range(1, len(merged)):
+            halves = run(cut, close)
+            assert list(halves) == list(whole)
+            for k in whole:
+                _same_pieces(halves[k][0], whole[k][0])
+                assert halves[k][1:] == whole[k][1:]
+    assert submitted.count("merge") == 2 * (len(merged) - 1)
+    monkeypatch.undo()
+    sizes = [sum(len(p) for p in have[k]) + sum(len(q) for q in new[k]) for k in merged]
+    monkeypatch.setattr(pieces_module, "_SPLIT_MIN", 0)
+    cut = pieces_module._halves(merged, have, new)
+    assert 1 <= cut < len(merged)
+    assert abs(sum(sizes[:cut]) - sum(sizes[cut:])) <= max(sizes)
+    monkeypatch.setattr(pieces_module, "_SPLIT_MIN", sum(sizes) + 1)
+    assert pieces_module._halves(merged, have, new) is None
+
+
 def test_the_merge_keeps_untouched_pieces_and_folds_into_the_touched_ones_in_place():
     """What the fusion tells changed pieces by: a piece no overlap reaches is returned as it was
     (the same object and arrays), one an overlap folds into is the same object with new points,

@@ -27,6 +27,7 @@ from numba import njit
 
 from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TOL_SCALE, TO_PYTHON as _TO_PYTHON
 from ._close_walk import finish_view as _finish_view
+from .._workers import worker
 from ._kernels import polyline_length
 from ._merge_walk import merge_view as _merge_view
 
@@ -184,13 +185,53 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
             planes.append(k)
     if not planes:
         return out
-    old = [p for k in planes for p in pieces_by_plane[k]]
-    news = [q for k in planes for q in new_by_plane[k]]
     codes = {"missing": 0, "": 1}
-    for p in itertools.chain(old, news):
+    for p in itertools.chain(*(pieces_by_plane[k] for k in planes), *(new_by_plane[k] for k in planes)):
         for label in (p.head, p.tail):
             if label not in codes:
                 codes[label] = len(codes)
+    labels = list(codes)
+    flags = fresh if close else None
+    split = _halves(planes, pieces_by_plane, new_by_plane) if _rows is None else None
+    if split is None:
+        parts = [_merge_part(planes, pieces_by_plane, new_by_plane, flags, codes, _rows)]
+    else:
+        # Planes merge apart (each slot of the kernel sees its own plane only): the two halves
+        # of the planes, balanced by their points, on two threads (the kernels release the GIL).
+        first, second = planes[:split], planes[split:]
+        pending = worker("merge").submit(_merge_part, second, pieces_by_plane, new_by_plane, flags, codes, None)
+        parts = [_merge_part(first, pieces_by_plane, new_by_plane, flags, codes, None), pending.result()]
+    for part in parts:
+        _unpack(part, labels, close, out)
+    return {k: out[k] for k in new_by_plane}
+
+
+#: Below this many points (pieces' and new curves' together) one thread merges every plane
+#: (handing half to another thread costs about 0.1 ms).
+_SPLIT_MIN = 20000
+
+
+def _halves(planes: list, pieces_by_plane: dict, new_by_plane: dict) -> int | None:
+    """Where to cut ``planes`` so that both halves hold about as many points, or None when
+    one thread is enough."""
+    if len(planes) < 2:
+        return None
+    sizes = np.array([sum(len(p) for p in pieces_by_plane[k]) + sum(len(q) for q in new_by_plane[k])
+                      for k in planes], np.int64)
+    total = int(sizes.sum())
+    if total < _SPLIT_MIN:
+        return None
+    ends = np.cumsum(sizes)
+    i = int(np.searchsorted(ends, total / 2.0))  # (plane i holds the middle point)
+    cut = i + 1 if 2 * int(ends[i]) - total < total - 2 * (int(ends[i]) - int(sizes[i])) else i
+    return min(max(cut, 1), len(planes) - 1)
+
+
+def _merge_part(planes: list, pieces_by_plane: dict, new_by_plane: dict, fresh, codes: dict, rows):
+    """The merge kernels on ``planes`` (their pieces and curves stacked): (planes, input pieces,
+    gathered columns, piece table, slots' starts, new lengths, states)."""
+    old = [p for k in planes for p in pieces_by_plane[k]]
+    news = [q for k in planes for q in new_by_plane[k]]
     P, Pw, Pfp, Psig, pstarts = _columns(old)
     N, Nw, Nfp, Nsig, nstarts = _columns(news)
     slot_pieces = np.array([0, *itertools.accumulate(len(pieces_by_plane[k]) for k in planes)], np.int64)
@@ -203,11 +244,18 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
         slot_curves, SAME_WAY, _MIN_RUN, _END_SLACK, 0, 1,
         # (room for the pieces, the curves and a stack of both, twice; a test's ``_rows=1`` makes
         # every array grow)
-        2 * (len(P) + len(N)) + 64 if _rows is None else int(_rows))
+        2 * (len(P) + len(N)) + 64 if rows is None else int(rows))
+    close = fresh is not None
     flags = np.array([f for k in planes for f in fresh[k]] if close else [], np.bool_)
     A, Aw, Afp, Asig, table, slot_out, state = _finish_view(arena, used, table, slot_out, slot_len, slot_pieces, flags,
                                                             close, TOL_SCALE, SPUR, SPUR_SHARE, 1)
-    labels = list(codes)
+    return planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state
+
+
+def _unpack(part, labels: list, close: bool, out: dict) -> None:
+    """A :func:`_merge_part`'s pieces per plane into ``out``: an untouched input piece as it
+    was, a touched one given its folded points, the others made from the gathered columns."""
+    planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state = part
     rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
     for k, n_out, length, st in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist(), state.tolist()):
         pieces = []
@@ -222,7 +270,6 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
                 p = Piece(A[a:b], Aw[a:b], Afp[a:b], Asig[a:b], bool(c), labels[h], labels[t])
             pieces.append(p)
         out[k] = (pieces, length) + ((st,) if close else ())
-    return {k: out[k] for k in new_by_plane}
 
 
 def _columns(pieces: list) -> tuple:
