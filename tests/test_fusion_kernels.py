@@ -315,6 +315,84 @@ def test_a_views_planes_merged_in_two_halves_on_two_threads_are_those_merged_in_
     assert pieces_module._halves(merged, have, new) is None
 
 
+def test_the_merge_kernels_redundancy_screen_finds_where_absorb_redundants_loop_starts_work(monkeypatch):
+    """For every plane the merge kernel closes, its screen names the piece at which
+    absorb_redundant's loop first folds or drops work (its first call of merge_curve), or -1
+    where the loop calls it never; started there, absorb_redundant gives the same pieces. On
+    the seed's three views fused in turn (pinhole and native), some pieces marked unchanged."""
+    from pathlib import Path
+
+    import crossview as cv
+    from crossview.model import tidy
+    from crossview.model._close_walk import CLOSED_HERE, NOT_SCREENED
+    from crossview.model.observe import observations, range_sigma
+    from crossview.model.pieces import merge_view
+
+    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
+    planes = cv.parse_planes("z:0.5:59.5:1")
+    rng = np.random.default_rng(7)
+    calls = []
+    real_merge = tidy.merge_curve
+    monkeypatch.setattr(tidy, "merge_curve", lambda others, p: calls.append(p) or real_merge(others, p))
+    seen = {"none": 0, "first": 0, "later": 0}
+    pinhole = [scene.scan_sensor(cv.Sensor(s.name, cv.PinholeDevice.from_fov(240, 320, 32.0), s.pose))
+               for s in scene.sensors]
+    for views in (pinhole, scene.scan()):
+        model = cv.CrossSectionModel(planes)
+        for v in views:
+            new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+            have = {k: list(model._pieces[k]) for k in new}
+            for k in new:
+                # (a stretch of a piece seen again running the other way: the merge keeps it
+                # apart, as a thin wall's other face, and absorb_redundant must judge it; as a
+                # new curve, or as a piece the plane already holds, which may be marked unchanged)
+                for p in list(have[k]):
+                    if len(p) >= 12 and rng.random() < 0.4:
+                        a = int(rng.integers(0, len(p) - 10))
+                        b = a + int(rng.choice([4, 10]))
+                        q = np.asarray(p.pts[a:b], np.float64)[::-1] + rng.normal(0.0, 0.002, (b - a, 2))
+                        again = Piece(q, *(np.asarray(c[a:b], np.float64)[::-1] for c in (p.w, p.fp, p.sig)))
+                        if rng.random() < 0.75:
+                            new[k] = list(new[k]) + [again]
+                        else:
+                            have[k].append(again)
+            flags = {k: [bool(rng.random() < 0.7) for _ in ps] for k, ps in have.items()}
+            was = {id(p): (p, p.pts, f) for k, ps in have.items() for p, f in zip(ps, flags[k])}
+
+            def fresh(p):
+                w = was.get(id(p))
+                return w is None or w[0] is not p or w[1] is not p.pts or w[2]
+
+            merged = merge_view(have, new, fresh=flags)
+            for k, (pieces, _, state, first) in merged.items():
+                if state != CLOSED_HERE:
+                    assert first == NOT_SCREENED
+                    continue
+                calls.clear()
+                whole = tidy.absorb_redundant(pieces, fresh=fresh)
+                if first < 0:
+                    assert not calls, (k, first)
+                    assert len(whole) == len(pieces) and all(p is q for p, q in zip(whole, pieces))
+                    seen["none"] += 1
+                    continue
+                assert calls and calls[0] is pieces[first], (k, first)
+                seen["first" if first == min(tidy._redundancy_candidates(pieces, [fresh(p) for p in pieces]))
+                     else "later"] += 1
+                calls.clear()
+                _same_pieces(tidy.absorb_redundant(pieces, fresh=fresh, start=first), whole)
+            model.update(v)
+    assert seen["none"] > 50 and seen["first"] + seen["later"] > 20 and seen["later"] >= 3, seen
+    # a stretch seen again the other way, on a plane the view grows elsewhere: judged only when
+    # it or the piece it lies on changed since the last tidy
+    x = np.linspace(0.0, 20.0, 81)
+    line = Piece(np.column_stack([x, np.zeros_like(x)]), np.full(81, 400.0), np.full(81, 0.05), np.full(81, 0.05))
+    again = Piece(line.pts[30:40][::-1] + 0.001, np.full(10, 400.0), np.full(10, 0.05), np.full(10, 0.05))
+    far = Piece(np.array([[500.0, 500.0], [501.0, 500.0]]), np.ones(2), np.full(2, 0.1))
+    for flags, want in (([False, False], -1), ([False, True], 1), ([True, False], 1)):
+        (_, _, state, first), = merge_view({0: [line, again]}, {0: [far]}, fresh={0: flags}).values()
+        assert (state, first) == (CLOSED_HERE, want), flags
+
+
 def test_the_merge_keeps_untouched_pieces_and_folds_into_the_touched_ones_in_place():
     """What the fusion tells changed pieces by: a piece no overlap reaches is returned as it was
     (the same object and arrays), one an overlap folds into is the same object with new points,
@@ -389,7 +467,7 @@ def test_a_views_gaps_closed_in_the_merge_kernel_are_those_close_small_gaps_clos
         got = merge_view(copies, new, fresh={k: [not s for s in stale[k]] for k in planes})
         plain = merge_view({k: list(ps) for k, ps in planes.items()}, new)
         for k in planes:
-            pieces, length, state = got[k]
+            pieces, length, state, _ = got[k]
             states[state] += 1
             want, want_length = plain[k]
             assert length == want_length

@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._absorb_screen import first_redundant
 from ._merge_walk import CLOSED, HEAD, ORIGIN, START, STOP, TAIL, TOUCHED, concat_rows, gather_rows
 
 #: At most this many points of each end are searched for an overshoot.
@@ -39,6 +40,8 @@ TOL_SCALE = 2.0
 #: The plane states :func:`finish_view` returns: left as it was (the view did not grow it),
 #: closed here, left for close_small_gaps in Python.
 KEPT, CLOSED_HERE, TO_PYTHON = 0, 1, 2
+#: :func:`finish_view`'s first redundant piece of a plane it did not close.
+NOT_SCREENED = -2
 #: ``touched`` of a piece closed on itself from an input piece nothing touched (rows relative
 #: to that piece).
 _SUB = 2
@@ -219,8 +222,9 @@ def _join_tol(E, a, b, scale):
 @njit(cache=True, nogil=True)
 def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
     """close_small_gaps of one plane's pieces (table rows ``work``, ``fresh`` a flag each):
-    (table, arena, used, done); ``done`` False where a spur's polygon test would decide
-    (the table then is the input's)."""
+    (table, base, arena, used, done); ``done`` False where a spur's polygon test would decide
+    (the table then is the input's). A piece closed from an input piece nothing touched is
+    marked ``_SUB``, its rows still the arena's; ``base`` holds that input's first row."""
     out = work.copy()
     fr = fresh.copy()
     base = np.zeros(out.shape[0], np.int64)  # (an input piece's first row, for a piece closed from it)
@@ -257,7 +261,7 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                         if gap <= 3 * tol:
                             i, j = _overshoots(arena, p0, p1, p0, p1, tol, tol, True)
                         if i < 0 and _spur_to_judge(arena, p0, p1, tol, spur, spur_share, _length(arena, p0, p1)):
-                            return work.copy(), arena, used, False
+                            return work.copy(), np.zeros(work.shape[0], np.int64), arena, used, False
                     if i >= 0:
                         if out[a, ORIGIN] >= 0 and out[a, TOUCHED] == 0:
                             base[a] = p0  # (made from the input piece's own arrays)
@@ -298,12 +302,7 @@ def _close_plane(arena, used, work, fresh, scale, spur, spur_share, empty):
                     break
             if changed:
                 break
-    out = out[:n].copy()
-    for a in range(n):
-        if out[a, TOUCHED] == _SUB:
-            out[a, START] -= base[a]
-            out[a, STOP] -= base[a]
-    return out, arena, used, True
+    return out[:n].copy(), base[:n].copy(), arena, used, True
 
 
 @njit(cache=True, nogil=True)
@@ -313,10 +312,13 @@ def finish_view(arena, used, table, slot_out, slot_len, slot_pieces, fresh, clos
     joined as close_small_gaps does (``fresh``: a flag per input piece, changed since the last
     tidy); then the pieces made or changed gathered as contiguous columns (points, weights,
     footprints, sigmas), the table's ranges into them (a piece marked ``_SUB``: into its input
-    piece). Returns the columns, the table, slot_out and each slot's state (KEPT,
-    CLOSED_HERE or TO_PYTHON)."""
+    piece). Returns the columns, the table, slot_out, each slot's state (KEPT,
+    CLOSED_HERE or TO_PYTHON) and, for a slot closed here, the piece absorb_redundant's loop
+    starts its work at (:func:`~crossview.model._absorb_screen.first_redundant`; -1: none),
+    else NOT_SCREENED."""
     S = slot_out.shape[0] - 1
     state = np.zeros(S, np.int64)
+    first = np.full(S, NOT_SCREENED, np.int64)
     if close:
         # (closing and joining never adds a piece: the planes' tables fit in the table's rows)
         merged = np.empty_like(table)
@@ -335,8 +337,20 @@ def finish_view(arena, used, table, slot_out, slot_len, slot_pieces, fresh, clos
                 for i in range(K):
                     if rows[i, ORIGIN] >= 0 and rows[i, TOUCHED] == 0:
                         fr[i] = fresh[rows[i, ORIGIN]]
-                closed, arena, used, done = _close_plane(arena, used, rows, fr, scale, spur, spur_share, empty)
+                closed, base, arena, used, done = _close_plane(arena, used, rows, fr, scale, spur, spur_share, empty)
                 state[s] = CLOSED_HERE if done else TO_PYTHON
+                if done:
+                    # (absorb_redundant's screen, on the pieces as the caller will hold them: a
+                    # piece is changed unless it is an input piece nothing touched)
+                    fr = np.ones(closed.shape[0], np.bool_)
+                    for i in range(closed.shape[0]):
+                        if closed[i, ORIGIN] >= 0 and closed[i, TOUCHED] == 0:
+                            fr[i] = fresh[closed[i, ORIGIN]]
+                    first[s] = first_redundant(arena, closed, fr)
+                for a in range(closed.shape[0]):
+                    if closed[a, TOUCHED] == _SUB:
+                        closed[a, START] -= base[a]
+                        closed[a, STOP] -= base[a]
                 rows = closed
             for i in range(rows.shape[0]):
                 for col in range(7):
@@ -351,4 +365,4 @@ def finish_view(arena, used, table, slot_out, slot_len, slot_pieces, fresh, clos
     for i in range(table.shape[0]):
         if table[i, TOUCHED] != _SUB:
             table[i, START], table[i, STOP] = starts[i], starts[i + 1]
-    return P, Pw, Pfp, Psig, table, slot_out, state
+    return P, Pw, Pfp, Psig, table, slot_out, state, first

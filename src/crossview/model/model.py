@@ -263,7 +263,7 @@ class CrossSectionModel:
                             fresh={k: [changed[k](p) for p in self._pieces[k]] for k in new_by_plane})
 
         def fuse_plane(k):
-            pieces, new_len, state = merged[k]
+            pieces, new_len, state, first = merged[k]
             added = sum(len(new) for new in new_by_plane[k])
             # A view that only saw again what the plane holds (every new point within the
             # tolerance band of a piece) averaged points in place: no piece grew, joined or
@@ -273,8 +273,11 @@ class CrossSectionModel:
                 fresh = changed[k]  # (the same pieces' record as the merge was given: nothing tidied since)
                 if state == TO_PYTHON:
                     pieces = close_small_gaps(pieces, fresh=fresh)
+                # (the merge kernel screened the planes it closed for redundant pieces: -1, none)
+                if state == TO_PYTHON or first >= 0:
+                    pieces = absorb_redundant(pieces, fresh=fresh, start=None if state == TO_PYTHON else first)
                 # fragments outside a loop wait for the views' free space (spliced after carving)
-                pieces = absorb_alongside_loops(absorb_redundant(pieces, fresh=fresh), outside="keep", fresh=fresh)
+                pieces = absorb_alongside_loops(pieces, outside="keep", fresh=fresh)
             self._pieces[k] = pieces
             self._gaps.pop(k, None)
             return added, new_len

@@ -25,7 +25,7 @@ import itertools
 import numpy as np
 from numba import njit
 
-from ._close_walk import KEPT as _KEPT, SPUR, SPUR_SHARE, TOL_SCALE, TO_PYTHON as _TO_PYTHON
+from ._close_walk import KEPT as _KEPT, NOT_SCREENED, SPUR, SPUR_SHARE, TOL_SCALE, TO_PYTHON as _TO_PYTHON
 from ._close_walk import finish_view as _finish_view
 from .._workers import worker
 from ._kernels import polyline_length
@@ -159,10 +159,13 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
     -------
     dict
         {plane: (pieces after the merges, length of new contour)}, in ``new_by_plane``'s order;
-        with ``fresh``, {plane: (pieces, length, state)}: state 0 where the view did not grow
-        the plane (no new contour, and the same pieces in the same order: nothing to tidy), 1
-        where the plane's gaps were closed here, 2 where they are left for close_small_gaps (a
-        spur's polygon test, which shapely makes, would decide).
+        with ``fresh``, {plane: (pieces, length, state, first)}: state 0 where the view did not
+        grow the plane (no new contour, and the same pieces in the same order: nothing to
+        tidy), 1 where the plane's gaps were closed here, 2 where they are left for
+        close_small_gaps (a spur's polygon test, which shapely makes, would decide); for a
+        plane closed here, ``first`` is the index of the piece
+        :func:`~crossview.model.tidy.absorb_redundant`'s loop starts its work at (its
+        ``start``), -1 where it would change nothing; elsewhere NOT_SCREENED (-2).
 
     Notes
     -----
@@ -177,10 +180,10 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
     close = fresh is not None
     for k, news in new_by_plane.items():
         if not news:
-            out[k] = (list(pieces_by_plane[k]), 0.0) + ((_KEPT,) if close else ())  # (nothing new: as it was)
+            out[k] = (list(pieces_by_plane[k]), 0.0) + ((_KEPT, NOT_SCREENED) if close else ())  # (nothing new: as it was)
         elif len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
             # (nothing to merge into: the curve stands alone, as it is)
-            out[k] = ([news[0]], news[0].length) + ((_TO_PYTHON,) if close else ())
+            out[k] = ([news[0]], news[0].length) + ((_TO_PYTHON, NOT_SCREENED) if close else ())
         else:
             planes.append(k)
     if not planes:
@@ -247,17 +250,18 @@ def _merge_part(planes: list, pieces_by_plane: dict, new_by_plane: dict, fresh, 
         2 * (len(P) + len(N)) + 64 if rows is None else int(rows))
     close = fresh is not None
     flags = np.array([f for k in planes for f in fresh[k]] if close else [], np.bool_)
-    A, Aw, Afp, Asig, table, slot_out, state = _finish_view(arena, used, table, slot_out, slot_len, slot_pieces, flags,
-                                                            close, TOL_SCALE, SPUR, SPUR_SHARE, 1)
-    return planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state
+    A, Aw, Afp, Asig, table, slot_out, state, first = _finish_view(arena, used, table, slot_out, slot_len, slot_pieces,
+                                                                   flags, close, TOL_SCALE, SPUR, SPUR_SHARE, 1)
+    return planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state, first
 
 
 def _unpack(part, labels: list, close: bool, out: dict) -> None:
     """A :func:`_merge_part`'s pieces per plane into ``out``: an untouched input piece as it
     was, a touched one given its folded points, the others made from the gathered columns."""
-    planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state = part
+    planes, old, (A, Aw, Afp, Asig), table, slot_out, slot_len, state, first = part
     rows = iter(table.tolist())  # (start, stop, closed, head, tail, origin, touched)
-    for k, n_out, length, st in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist(), state.tolist()):
+    for k, n_out, length, st, f in zip(planes, np.diff(slot_out).tolist(), slot_len.tolist(), state.tolist(),
+                                       first.tolist()):
         pieces = []
         for a, b, c, h, t, o, u in itertools.islice(rows, n_out):
             if o >= 0:
@@ -269,7 +273,7 @@ def _unpack(part, labels: list, close: bool, out: dict) -> None:
             else:
                 p = Piece(A[a:b], Aw[a:b], Afp[a:b], Asig[a:b], bool(c), labels[h], labels[t])
             pieces.append(p)
-        out[k] = (pieces, length) + ((st,) if close else ())
+        out[k] = (pieces, length) + ((st, f) if close else ())
 
 
 def _columns(pieces: list) -> tuple:

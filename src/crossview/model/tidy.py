@@ -27,19 +27,22 @@ from .pieces import SAME_WAY, Piece, concat_pieces, as_f64, merge_curve
 __all__ = ["close_small_gaps", "absorb_redundant", "absorb_alongside_loops"]
 
 
-def absorb_redundant(pieces: list, fresh=None) -> list:
+def absorb_redundant(pieces: list, fresh=None, start: int | None = None) -> list:
     """Drop open pieces that another piece already covers (every point within the joint tolerance).
 
     Their information is folded into the covering piece first. Fragments of a
     few points (noise near an edge) are judged by nearness alone. ``fresh`` (a
     function of a piece, default: every piece is) says which pieces changed since
     the plane was last tidied: a piece that did not, with no changed piece near it,
-    was judged then and is not judged again.
+    was judged then and is not judged again. ``start``: the first piece the loop would
+    fold or drop work on, found by the merge kernel's screen
+    (:func:`~crossview.model._absorb_screen.first_redundant`); the candidates before it are
+    passed over unchanged either way.
     """
     out = list(pieces)
     if len(out) < 2 or all(q.closed for q in out):
         return out  # (nothing open to be covered, or nothing to cover it)
-    todo = list(_redundancy_candidates(out, _fresh_flags(out, fresh))[::-1])
+    todo = [int(c) for c in _redundancy_candidates(out, _fresh_flags(out, fresh)) if start is None or c >= start][::-1]
     reaches = None  # each piece's 3 sigma + 2 footprints, for the pieces as ``out`` holds them now
     while todo:
         a = int(todo.pop())
