@@ -25,9 +25,9 @@ import itertools
 import numpy as np
 from numba import njit
 
+from .._workers import worker
 from ._close_walk import KEPT as _KEPT, NOT_SCREENED, SPUR, SPUR_SHARE, TOL_SCALE, TO_PYTHON as _TO_PYTHON
 from ._close_walk import finish_view as _finish_view
-from .._workers import worker
 from ._kernels import polyline_length
 from ._merge_walk import merge_view as _merge_view
 
@@ -141,7 +141,8 @@ def merge_curve(pieces: list, new: Piece) -> tuple[list, float]:
 
 
 def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = None, _rows: int | None = None) -> dict:
-    """Each plane's new observations merged into its pieces, in order, in one kernel call.
+    """Each plane's new observations merged into its pieces, in order, in one kernel call (a
+    large view's planes in two, on two threads).
 
     Parameters
     ----------
