@@ -9,7 +9,8 @@ rounds and the ratio this tree / revision (below 1: faster now). The results of 
 compared too (they must agree unless the revision range changed them on purpose).
 
 Steps: the extraction of one 1024 x 1024 seed view on 120 and 300 planes; the three seed
-views' updates (1024 x 1024, 120 planes); the fifteen Buddha scans' updates (where
+views' updates (1024 x 1024, 120 planes); the fusion alone (sections given) of the seed's three
+640 x 480 pinhole views (issue 21's); the fifteen Buddha scans' updates (where
 ``../shared/data`` is present).
 
     python3 bench/bench_revision.py e915c58 [--rounds 30]
@@ -53,6 +54,13 @@ def seed_views(mod, size=1024):
     scene = mod.load_scene(ROOT / "examples" / "seed.toml")
     sph = importlib.import_module(mod.__name__ + ".sensors").SphericalDevice
     return [scene.scan_sensor(mod.Sensor(s.name, sph(size, size, s.device.alpha, s.device.beta), s.pose))
+            for s in scene.sensors]
+
+
+def pinhole_views(mod):
+    """The seed's three views from 640 x 480 pinhole cameras of 32 degrees (bench_update_speed's)."""
+    scene = mod.load_scene(ROOT / "examples" / "seed.toml")
+    return [scene.scan_sensor(mod.Sensor(s.name, mod.PinholeDevice.from_fov(480, 640, 32.0), s.pose))
             for s in scene.sensors]
 
 
@@ -107,6 +115,23 @@ def main():
         for i in range(len(views["now"])):
             report(f"seed update, view {i + 1}", per_view["now"][i][1:], per_view["then"][i][1:])
         print(f"  seed volumes: now {volume['now']!r}, then {volume['then']!r}")
+        # the fusion alone (each side's sections made once): issue 21's pinhole views
+        pin = {k: pinhole_views(m) for k, m in sides.items()}
+        secs = {k: [m.extract_sections(v, planes[k]) for v in pin[k]] for k, m in sides.items()}
+        fused = {k: [[] for _ in pin[k]] for k in sides}
+
+        def fusion(k):
+            model = sides[k].CrossSectionModel(planes[k])
+            for i, (v, sec) in enumerate(zip(pin[k], secs[k])):
+                t0 = time.perf_counter()
+                model.update(v, sec)
+                fused[k][i].append(time.perf_counter() - t0)
+            volume[k] = model.volume
+
+        interleaved({k: (lambda k=k: fusion(k)) for k in sides}, args.rounds)
+        for i in range(len(pin["now"])):
+            report(f"pinhole fusion alone, view {i + 1}", fused["now"][i][1:], fused["then"][i][1:])
+        print(f"  pinhole volumes: now {volume['now']!r}, then {volume['then']!r}")
         if BUDDHA.is_file():
             scans = {k: importlib.import_module(m.__name__ + ".rangeimage.readers").read_conf(BUDDHA)
                      for k, m in sides.items()}
@@ -119,7 +144,7 @@ def main():
                     model.update(v)
                 points[k] = sum(len(c.points) for j in range(len(fam[k])) for c in model[j])
 
-            t = interleaved({k: (lambda k=k: buddha(k)) for k in sides}, max(3, args.rounds // 5))
+            t = interleaved({k: (lambda k=k: buddha(k)) for k in sides}, max(5, args.rounds // 2))
             report("Buddha, 15 updates", t["now"][1:], t["then"][1:])
             print(f"  Buddha contour points: now {points['now']}, then {points['then']}")
 
