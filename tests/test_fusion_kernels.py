@@ -341,7 +341,7 @@ def test_the_merge_kernels_redundancy_screen_finds_where_absorb_redundants_loop_
         model = cv.CrossSectionModel(planes)
         for v in views:
             new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
-            have = {k: list(model._pieces[k]) for k in new}
+            have = {k: [p.copy() for p in model._pieces[k]] for k in new}  # (the merge folds in place)
             for k in new:
                 # (a stretch of a piece seen again running the other way: the merge keeps it
                 # apart, as a thin wall's other face, and absorb_redundant must judge it; as a
