@@ -100,38 +100,30 @@ def main():
                             args.rounds)
             report(f"extraction, {n} planes{'' if same else ' (POINTS DIFFER)'}", t["now"], t["then"])
         planes = {k: m.ParallelPlanes.from_range([0, 0, 1], 0.25, 59.75, 0.5) for k, m in sides.items()}
-        per_view = {k: [[] for _ in views[k]] for k in sides}
-        volume = {}
 
-        def updates(k):
-            model = sides[k].CrossSectionModel(planes[k])
-            for i, v in enumerate(views[k]):
-                t0 = time.perf_counter()
-                model.update(v)
-                per_view[k][i].append(time.perf_counter() - t0)
-            volume[k] = model.volume
+        def per_view_updates(label: str, shown: dict, sections: dict | None = None) -> None:
+            """Each view's update (given its sections when ``sections`` holds them), interleaved."""
+            per_view = {k: [[] for _ in shown[k]] for k in sides}
+            volume = {}
 
-        interleaved({k: (lambda k=k: updates(k)) for k in sides}, args.rounds)
-        for i in range(len(views["now"])):
-            report(f"seed update, view {i + 1}", per_view["now"][i][1:], per_view["then"][i][1:])
-        print(f"  seed volumes: now {volume['now']!r}, then {volume['then']!r}")
+            def updates(k):
+                model = sides[k].CrossSectionModel(planes[k])
+                for i, v in enumerate(shown[k]):
+                    t0 = time.perf_counter()
+                    model.update(v, None if sections is None else sections[k][i])
+                    per_view[k][i].append(time.perf_counter() - t0)
+                volume[k] = model.volume
+
+            interleaved({k: (lambda k=k: updates(k)) for k in sides}, args.rounds)
+            for i in range(len(shown["now"])):
+                report(f"{label}, view {i + 1}", per_view["now"][i][1:], per_view["then"][i][1:])
+            print(f"  {label.split()[0]} volumes: now {volume['now']!r}, then {volume['then']!r}")
+
+        per_view_updates("seed update", views)
         # the fusion alone (each side's sections made once): issue 21's pinhole views
         pin = {k: pinhole_views(m) for k, m in sides.items()}
-        secs = {k: [m.extract_sections(v, planes[k]) for v in pin[k]] for k, m in sides.items()}
-        fused = {k: [[] for _ in pin[k]] for k in sides}
-
-        def fusion(k):
-            model = sides[k].CrossSectionModel(planes[k])
-            for i, (v, sec) in enumerate(zip(pin[k], secs[k])):
-                t0 = time.perf_counter()
-                model.update(v, sec)
-                fused[k][i].append(time.perf_counter() - t0)
-            volume[k] = model.volume
-
-        interleaved({k: (lambda k=k: fusion(k)) for k in sides}, args.rounds)
-        for i in range(len(pin["now"])):
-            report(f"pinhole fusion alone, view {i + 1}", fused["now"][i][1:], fused["then"][i][1:])
-        print(f"  pinhole volumes: now {volume['now']!r}, then {volume['then']!r}")
+        per_view_updates("pinhole fusion alone", pin,
+                         {k: [m.extract_sections(v, planes[k]) for v in pin[k]] for k, m in sides.items()})
         if BUDDHA.is_file():
             scans = {k: importlib.import_module(m.__name__ + ".rangeimage.readers").read_conf(BUDDHA)
                      for k, m in sides.items()}
