@@ -224,24 +224,31 @@ def _same_pieces(a, b):
             assert np.array_equal(np.asarray(getattr(p, col), np.float64), np.asarray(getattr(q, col), np.float64)), col
 
 
+def _seed_second_view(spec):
+    """The model of the seed's first native view on the planes ``spec``, and the second
+    view's observations (what a merge of that view is given)."""
+    from pathlib import Path
+
+    import crossview as cv
+    from crossview.model.observe import observations, range_sigma
+
+    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
+    planes = cv.parse_planes(spec)
+    views = scene.scan()
+    model = cv.CrossSectionModel(planes)
+    model.update(views[0])
+    v = views[1]
+    return model, observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+
+
 def test_a_views_planes_merged_in_one_call_are_those_merged_one_curve_at_a_time():
     """merge_view keeps each plane's pieces apart and re-stacks them between a plane's curves:
     its result on every plane of a real view (several curves on some planes, a plane whose one
     piece has one point, a plane with no pieces and two curves) is that of merge_curve called
     curve after curve, and the same when its arrays start at one row and grow."""
-    from pathlib import Path
-
-    import crossview as cv
-    from crossview.model.observe import observations, range_sigma
     from crossview.model.pieces import merge_curve, merge_view
 
-    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
-    planes = cv.parse_planes("z:1:59:2")
-    views = scene.scan()
-    model = cv.CrossSectionModel(planes)
-    model.update(views[0])
-    v = views[1]
-    new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+    model, new = _seed_second_view("z:1:59:2")
     several = [k for k, ns in new.items() if len(ns) >= 2]
     assert several, "the test needs a plane with several new curves"
     have = {k: list(model._pieces[k]) for k in new}
@@ -270,20 +277,10 @@ def test_a_views_planes_merged_in_two_halves_on_two_threads_are_those_merged_in_
     """The merge splits a large view's planes in two halves run on two threads: cut anywhere,
     with and without the close step, every plane's pieces, lengths and states are those of one
     call, and the point-balanced cut leaves halves within one plane's points of each other."""
-    from pathlib import Path
-
-    import crossview as cv
     from crossview.model import pieces as pieces_module
-    from crossview.model.observe import observations, range_sigma
     from crossview.model.pieces import merge_view
 
-    scene = cv.load_scene(Path(__file__).resolve().parent.parent / "examples" / "seed.toml")
-    planes = cv.parse_planes("z:1:59:4")
-    views = scene.scan()
-    model = cv.CrossSectionModel(planes)
-    model.update(views[0])
-    v = views[1]
-    new = observations(cv.extract_sections(v, planes), planes, v, v.device.angular_step(), range_sigma(v))
+    model, new = _seed_second_view("z:1:59:4")
     have = {k: list(model._pieces[k]) for k in new}
     fresh = {k: [bool(i % 2) for i in range(len(ps))] for k, ps in have.items()}
 

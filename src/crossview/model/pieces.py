@@ -181,7 +181,8 @@ def merge_view(pieces_by_plane: dict, new_by_plane: dict, fresh: dict | None = N
     close = fresh is not None
     for k, news in new_by_plane.items():
         if not news:
-            out[k] = (list(pieces_by_plane[k]), 0.0) + ((_KEPT, NOT_SCREENED) if close else ())  # (nothing new: as it was)
+            # (nothing new: as it was)
+            out[k] = (list(pieces_by_plane[k]), 0.0) + ((_KEPT, NOT_SCREENED) if close else ())
         elif len(news) == 1 and not any(len(p) >= 2 for p in pieces_by_plane[k]):
             # (nothing to merge into: the curve stands alone, as it is)
             out[k] = ([news[0]], news[0].length) + ((_TO_PYTHON, NOT_SCREENED) if close else ())
@@ -233,7 +234,7 @@ def _halves(planes: list, pieces_by_plane: dict, new_by_plane: dict) -> int | No
 
 def _merge_part(planes: list, pieces_by_plane: dict, new_by_plane: dict, fresh, codes: dict, rows):
     """The merge kernels on ``planes`` (their pieces and curves stacked): (planes, input pieces,
-    gathered columns, piece table, slots' starts, new lengths, states)."""
+    gathered columns, piece table, slots' starts, new lengths, states, first redundant pieces)."""
     old = [p for k in planes for p in pieces_by_plane[k]]
     news = [q for k in planes for q in new_by_plane[k]]
     P, Pw, Pfp, Psig, pstarts = _columns(old)

@@ -42,7 +42,7 @@ def absorb_redundant(pieces: list, fresh=None, start: int | None = None) -> list
     out = list(pieces)
     if len(out) < 2 or all(q.closed for q in out):
         return out  # (nothing open to be covered, or nothing to cover it)
-    todo = [int(c) for c in _redundancy_candidates(out, _fresh_flags(out, fresh)) if start is None or c >= start][::-1]
+    todo = [c for c in _redundancy_candidates(out, _fresh_flags(out, fresh)) if start is None or c >= start][::-1]
     reaches = None  # each piece's 3 sigma + 2 footprints, for the pieces as ``out`` holds them now
     while todo:
         a = int(todo.pop())
