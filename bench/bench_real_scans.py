@@ -8,7 +8,10 @@ Stanford Computer Graphics Laboratory), planes y = 0.010 .. 0.240 m every 2 mm:
    rounds (the code's cost: this host's load moves single timings by up to 2x; the median of
    the rounds beside it), and the last scan's update over the median of the first three
    (target <= 1.5), from the bests and from the medians;
-2. the whole model from the command line, ``crossview model ... -o buddha.db`` in a fresh
+2. the same for each scan's add to a model file (``ModelDatabase.add``, what ``crossview
+   add`` and ``crossview model`` do: the update, the model's completeness for the view's
+   snapshot, and the write), a fresh file each round;
+3. the whole model from the command line, ``crossview model ... -o buddha.db`` in a fresh
    process: reading the fifteen PLY files, fusing, writing the database (target < 10 s).
 
     python3 bench/bench_real_scans.py [--rounds 5] [--bunny]
@@ -29,6 +32,7 @@ os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
 import numpy as np  # noqa: E402
 
 import crossview as cv  # noqa: E402
+from crossview.database import ModelDatabase  # noqa: E402
 from crossview.rangeimage.readers import read_conf  # noqa: E402
 
 DATA = Path(__file__).resolve().parent.parent.parent / "shared" / "data"
@@ -62,6 +66,20 @@ def per_view(views, planes, rounds):
     return times.min(axis=0), np.median(times, axis=0), fuse.min(axis=0), model
 
 
+def per_add(views, planes, rounds):
+    """Each view's ``ModelDatabase.add`` (update, completeness, snapshot, commit): best and
+    median over the rounds, a fresh model file each round."""
+    times = np.zeros((rounds, len(views)))
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            with ModelDatabase.create(Path(tmp) / f"r{r}.db", planes) as db:
+                for i, v in enumerate([_as_new(v) for v in views]):
+                    t = time.perf_counter()
+                    db.add(v)
+                    times[r, i] = time.perf_counter() - t
+    return times.min(axis=0), np.median(times, axis=0)
+
+
 def whole(conf, spec):
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
@@ -89,6 +107,12 @@ def main():
     print(f"  last / median of the first three: {upd[-1] / float(np.median(upd[:3])):.2f} from the bests, "
           f"{med[-1] / float(np.median(med[:3])):.2f} from the medians  (target <= 1.5)")
     print(f"  all updates: {upd.sum():.2f} s; model: {model.num_points} points, {model.closed_planes} planes closed")
+    add, add_med = per_add(views, planes, args.rounds)
+    print("  adds to a model file (update, completeness, snapshot), best / median of the rounds (ms):")
+    print("   ", " ".join(f"{1e3 * a:.0f}/{1e3 * m:.0f}" for a, m in zip(add, add_med)))
+    print(f"  add: last / median of the first three: {add[-1] / float(np.median(add[:3])):.2f} from the bests, "
+          f"{add_med[-1] / float(np.median(add_med[:3])):.2f} from the medians  (target <= 1.5); "
+          f"all adds {add.sum():.2f} s")
     print(f"  crossview model (fresh process: read, fuse, write the database): {whole(conf, spec):.2f} s  (target < 10 s)")
 
 

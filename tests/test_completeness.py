@@ -90,16 +90,45 @@ def test_a_summary_keeps_the_completeness_of_its_own_view(seed_scene):
     assert first.completeness < model.completeness
 
 
+def _walls(lines, closed):
+    """Pieces as _to_wall takes them (points, offsets, closed), and as GEOS lines."""
+    pts = np.concatenate(lines).astype(float)
+    starts = np.concatenate([[0], np.cumsum([len(q) for q in lines])]).astype(np.int64)
+    geos = shapely.MultiLineString([np.vstack([q, q[:1]]) if c else q for q, c in zip(lines, closed) if len(q) > 1])
+    return (pts, starts, np.array(closed, bool)), geos
+
+
+def _rays_by_geos(mid, direction, reach, skip, walls, box):
+    """The rule written per ray with GEOS: from mid + skip along the direction, to the first
+    measured contour, at most the reach; within the box, 0 for a ray that lies outside it."""
+    want = np.empty(len(mid))
+    for g in range(len(mid)):
+        if reach[g] <= skip[g]:
+            want[g] = max(reach[g], 0.0)
+            continue
+        ray = shapely.LineString([mid[g] + skip[g] * direction[g], mid[g] + reach[g] * direction[g]])
+        far = reach[g]
+        if box is not None:
+            ends = shapely.get_coordinates(shapely.intersection(ray, shapely.box(*box[0], *box[1])))
+            if not len(ends):
+                want[g] = 0.0
+                continue
+            far = np.max(np.hypot(*(ends - mid[g]).T))
+        hits = shapely.get_coordinates(shapely.intersection(ray, walls))
+        want[g] = min(far, np.min(np.hypot(*(hits - mid[g]).T))) if len(hits) else far
+    return want
+
+
 def test_the_depth_rays_stop_at_the_first_contour_within_the_box():
-    # the gaps' rays (crossview.model.hidden._to_wall, all of a plane's at once) against the
-    # rule written per ray: from mid + skip along the direction, to the first measured contour,
-    # at most the reach; within the box, 0 for a ray that lies outside it
+    # the gaps' rays (crossview.model.hidden._to_wall, a kernel over all of a plane's) against
+    # GEOS, ray by ray
     from crossview.model.hidden import _to_wall
 
     rng = np.random.default_rng(5)
-    walls = shapely.MultiLineString([np.cumsum(rng.normal(0, 1.0, (30, 2)), axis=0) + rng.uniform(-8, 8, 2)
-                                     for _ in range(6)])
-    box = shapely.box(-6, -5, 7, 6)
+    lines = [np.cumsum(rng.normal(0, 1.0, (30, 2)), axis=0) + rng.uniform(-8, 8, 2) for _ in range(6)]
+    lines += [rng.uniform(-8, 8, (1, 2)), rng.uniform(-3, 3, (5, 2))]  # (a lone point holds no segment)
+    walls, geos = _walls(lines, [False, True, False, False, True, False, False, True])
+    box = (np.array([-6.0, -5.0]), np.array([7.0, 6.0]))
     n = 400
     mid = rng.uniform(-10, 10, (n, 2))
     ang = rng.uniform(0, 2 * np.pi, n)
@@ -108,24 +137,36 @@ def test_the_depth_rays_stop_at_the_first_contour_within_the_box():
     skip = rng.uniform(0, 2, n)
     for b in (box, None):
         got = _to_wall(mid, direction, reach, skip, walls, b)
-        want = np.empty(n)
-        for g in range(n):
-            if reach[g] <= skip[g]:
-                want[g] = max(reach[g], 0.0)
-                continue
-            ray = shapely.LineString([mid[g] + skip[g] * direction[g], mid[g] + reach[g] * direction[g]])
-            far = reach[g]
-            if b is not None:
-                ends = shapely.get_coordinates(shapely.intersection(ray, b))
-                if not len(ends):
-                    want[g] = 0.0
-                    continue
-                far = np.max(np.hypot(*(ends - mid[g]).T))
-            hits = shapely.get_coordinates(shapely.intersection(ray, walls))
-            want[g] = min(far, np.min(np.hypot(*(hits - mid[g]).T))) if len(hits) else far
-        assert np.array_equal(got, want)
+        want = _rays_by_geos(mid, direction, reach, skip, geos, b)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
         stopped = (got < np.maximum(reach, 0)) & (got > 0)
         assert stopped.sum() > 50 and (got == 0).sum() > 20  # (rays meeting walls, and rays outside the box)
+
+
+def test_the_depth_rays_on_exact_geometry_stop_where_geos_says():
+    # axis-aligned walls and rays: rays through vertices, along a wall (the overlap's near
+    # end), touching the box's side, a wall of zero-length segments, a loop's closing side
+    from crossview.model.hidden import _to_wall
+
+    square = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    lines = [square, np.array([[6.0, -2.0], [6.0, 1.0], [6.0, 1.0], [6.0, 3.0]]), np.array([[8.0, 0.0], [8.0, 0.0]])]
+    walls, geos = _walls(lines, [True, False, False])
+    box = (np.array([0.0, -2.0]), np.array([8.0, 4.0]))
+    mid = np.array([[2.0, 2.0], [2.0, 2.0], [-1.0, 0.0], [5.0, 1.0], [5.0, 1.0], [2.0, 4.0], [2.0, -1.0],
+                    [7.0, 0.0], [-3.0, 2.0], [2.0, 2.0]])
+    direction = np.array([[1.0, 0.0], [0.0, -1.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0],
+                          [1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]])
+    direction /= np.hypot(*direction.T)[:, None]
+    reach = np.full(len(mid), 10.0)
+    skip = np.full(len(mid), 0.5)
+    for b in (box, None):
+        got = _to_wall(mid, direction, reach, skip, walls, b)
+        want = _rays_by_geos(mid, direction, reach, skip, geos, b)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    # (from the square's middle: its right side 2 away, its bottom 2; along its bottom from
+    # outside: its corner; on to the post at x = 6 through its doubled point; up past it;
+    # along its top side, on it from the start; past the lone doubled point at x = 8)
+    assert got[:8].tolist() == [2.0, 2.0, 1.0, 1.0, 10.0, 0.5, pytest.approx(np.sqrt(2)), 10.0]
 
 
 @pytest.mark.parametrize("n", [12, 60, 300])  # (300: beyond the array screen, the tree's branch)

@@ -26,10 +26,16 @@ once, the deepest of them.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-__all__ = ["gap_depths", "hidden_lengths"]
+from ._ray_walls import ray_walls
+
+__all__ = ["gap_depths", "gap_depths_of_planes", "hidden_lengths"]
 
 #: Samples along a far side's outward normal (its depth is resolved to a 64th of its cap).
 SAMPLES = 64
@@ -84,8 +90,41 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     further than the unseen space; a concavity that turns corners behind its mouth may
     hide more. A hole on a plane without gaps, that no view saw at all, is not counted.
     """
-    if not pairs:
-        return np.zeros(0, bool), np.zeros(0)
+    (out,) = gap_depths_of_planes([(plane, pieces, pairs)], free_maps, extent)
+    return out
+
+
+def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
+    """:func:`gap_depths` of many planes at once: ``items`` a sequence of ``(plane, pieces,
+    pairs)``, the maps and ``extent`` shared; a ``(mouth, depth)`` per item, in order.
+
+    The same values as a call per plane: each probe is judged by each map on its own, so the
+    planes' probes meet each map in one pass (a call per plane and map was a third of a real
+    scan's completeness: 2,800 calls a view for the Buddha's fifteen).
+    """
+    geo = [_probes(plane, pieces, pairs, extent) if pairs else None for plane, pieces, pairs in items]
+    live = [g for g in geo if g is not None]
+    # which gaps open into a concavity: their outer half disc seen empty
+    for g, seen in zip(live, _seen_many([(g["probe_xyz"], g["probe_tol"]) for g in live], free_maps)):
+        g["mouth"] = seen.reshape(len(g["r"]), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
+    # far sides: outward, to the first sample seen empty, at most the cap
+    rays = [_far_rays(g) for g in live]
+    for g, ray, hit in zip(live, rays, _seen_many([r for r in rays if r is not None], free_maps, skip_none=rays)):
+        g["out_depth"] = np.zeros(len(g["r"]))
+        if ray is not None:
+            far = g["far"]
+            hit = hit.reshape(len(far), SAMPLES)
+            first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
+            g["out_depth"][far] = first / SAMPLES * g["cap"][far]
+    parts = [_depths(g) for g in live]  # (each plane's mouths, and its gaps' rectangles and depths)
+    once = iter(_once_many([rect for _, rect in parts]))
+    mouths = iter([m for m, _ in parts])
+    return [(np.zeros(0, bool), np.zeros(0)) if g is None else (next(mouths), next(once)) for g in geo]
+
+
+def _probes(plane, pieces, pairs, extent) -> dict:
+    """One plane's gaps: their chords' frames, and the probes of their outer half discs in
+    the modeling frame."""
     t = np.array([p.pts[-1] for p, _, _ in pairs], float)
     h = np.array([q.pts[0] for _, q, _ in pairs], float)
     d = h - t
@@ -93,117 +132,146 @@ def gap_depths(plane, pieces, pairs, free_maps, extent: float = 0.0) -> tuple[np
     along = d / r[:, None]
     outward = np.column_stack([along[:, 1], -along[:, 0]])  # the right of tail -> head: away from the material
     mid = 0.5 * (t + h)
-    walls = shapely.MultiLineString([np.asarray(np.vstack([p.pts, p.pts[:1]]) if p.closed else p.pts, float)
-                                     for p in pieces if len(p) > 1])
-    allp = np.vstack([np.asarray(p.pts, float) for p in pieces])
-    box = shapely.box(*allp.min(axis=0), *allp.max(axis=0))
-    # which gaps open into a concavity: their outer half disc seen empty
     angles = np.array([np.pi / 8, np.pi / 4, np.pi / 2, 3 * np.pi / 4, 7 * np.pi / 8])
     radii = [0.25, 0.5]
     dirs = np.cos(angles)[None, :, None] * along[:, None, :] + np.sin(angles)[None, :, None] * outward[:, None, :]
     probes = np.concatenate([mid[:, None, :] + f * r[:, None, None] * dirs for f in radii], axis=1)
     tol = r / SAMPLES
-    cap = np.maximum(r, float(extent))  # how far a far side may run out
-    seen = _seen(plane, probes, np.repeat(tol, probes.shape[1]), free_maps)
-    mouth = seen.reshape(len(pairs), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
-    # far sides: outward, to the first sample seen empty, at most the cap
-    out_depth = np.zeros(len(pairs))
-    far = np.flatnonzero(~mouth)
-    if len(far):
-        s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * cap[far, None, None]
-        ray = mid[far, None, :] + s * outward[far, None, :]
-        hit = _seen(plane, ray, np.repeat(tol[far], SAMPLES), free_maps).reshape(len(far), SAMPLES)
-        first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
-        out_depth[far] = first / SAMPLES * cap[far]
+    return {"plane": plane, "pieces": pieces, "t": t, "h": h, "r": r, "outward": outward, "mid": mid, "tol": tol,
+            "cap": np.maximum(r, float(extent)),  # how far a far side may run out
+            "probe_xyz": plane.to_3d(probes.reshape(-1, 2)), "probe_tol": np.repeat(tol, probes.shape[1])}
+
+
+def _far_rays(g: dict):
+    """(samples in the modeling frame, their tolerances) along the far sides' outward
+    normals, or None when every gap of the plane is a mouth."""
+    far = g["far"] = np.flatnonzero(~g["mouth"])
+    if not len(far):
+        return None
+    s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * g["cap"][far, None, None]
+    ray = g["mid"][far, None, :] + s * g["outward"][far, None, :]
+    return g["plane"].to_3d(ray.reshape(-1, 2)), np.repeat(g["tol"][far], SAMPLES)
+
+
+def _depths(g: dict) -> tuple:
+    """(mouth, (t, h, normal, depth)) of one plane's gaps, their probes judged: the depths
+    before :func:`_once_many` counts each stretch of unseen space once."""
+    pieces, mid, outward, tol, mouth = g["pieces"], g["mid"], g["outward"], g["tol"], g["mouth"]
+    allp = np.vstack([np.asarray(p.pts, float) for p in pieces])
+    starts = np.zeros(len(pieces) + 1, np.int64)
+    np.cumsum([len(p) for p in pieces], out=starts[1:])
+    walls = (allp, starts, np.array([p.closed for p in pieces], bool))
+    box = (allp.min(axis=0), allp.max(axis=0))
     # every gap, inward: to the first measured contour or the pieces' box (a mouth's concavity;
     # and a far side's chord may cross the concavity it hides, from deep on one wall to the
     # mouth of the other, the hidden contour then lying on the material's side)
     across = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0))))
-    in_depth = _to_wall(mid, -outward, np.full(len(pairs), across), 2 * tol, walls, box)
+    in_depth = _to_wall(mid, -outward, np.full(len(mid), across), 2 * tol, walls, box)
     # (and outward, too, the missing contour cannot run through a measured one)
-    out_depth = _to_wall(mid, outward, out_depth, 2 * tol, walls, None)
+    out_depth = _to_wall(mid, outward, g["out_depth"], 2 * tol, walls, None)
     inward = mouth | (in_depth > out_depth)
     depth = np.where(inward, in_depth, out_depth)
-    return mouth, _once(t, h, np.where(inward, -1.0, 1.0)[:, None] * outward, depth)
+    return mouth, (g["t"], g["h"], np.where(inward, -1.0, 1.0)[:, None] * outward, depth)
 
 
 def _to_wall(mid, direction, reach, skip, walls, box) -> np.ndarray:
     """(G,) distances from each ``mid`` (G, 2) along its ``direction`` (unit) to the first
-    measured contour beyond ``skip``, at most ``reach`` (and within ``box`` when given; 0 for
-    a ray that lies outside it). One vectorised GEOS call for all the gaps of a plane (a
-    call per gap was most of a real scan's completeness: 22 thousand of them for the
-    Buddha's fifteen views)."""
-    out = np.maximum(reach, 0.0)
-    go = np.flatnonzero(reach > skip)
-    if not len(go):
-        return out
-    m, d = mid[go], direction[go]
-    rays = shapely.linestrings(np.stack([m + skip[go, None] * d, m + reach[go, None] * d], axis=1))
-    far = reach[go].copy()
-    if box is not None:
-        ends, at = shapely.get_coordinates(shapely.intersection(rays, box), return_index=True)
-        inside = np.full(len(go), -np.inf)
-        np.maximum.at(inside, at, np.hypot(*(ends - m[at]).T))
-        far = np.where(np.isfinite(inside), inside, 0.0)  # (a ray outside the box: 0, whatever it meets)
-    hits, at = shapely.get_coordinates(shapely.intersection(rays, walls), return_index=True)
-    if len(hits):
-        first = np.full(len(go), np.inf)
-        np.minimum.at(first, at, np.hypot(*(hits - m[at]).T))
-        far = np.minimum(far, first)
-    out[go] = far
-    return out
+    measured contour beyond ``skip``, at most ``reach`` (and within ``box``, ``(lo, hi)``, when
+    given; 0 for a ray that lies outside it). ``walls``: the plane's pieces as (points,
+    offsets, closed). One kernel pass for all the gaps of a plane (a GEOS intersection per
+    plane, and before that per gap, was most of a real scan's completeness)."""
+    pts, starts, closed = walls
+    lo, hi = box if box is not None else (np.zeros(2), np.zeros(2))
+    return ray_walls(np.ascontiguousarray(mid, np.float64), np.ascontiguousarray(direction, np.float64),
+                     np.ascontiguousarray(skip, np.float64), np.ascontiguousarray(reach, np.float64),
+                     pts, starts, closed, lo, hi, box is not None)
 
 
 def _once(t, h, normal, depth) -> np.ndarray:
     """``depth`` with each stretch of unseen space counted once: gaps whose swept rectangles
     (chord by depth, along ``normal``) overlap look into the same space (the tails and heads
     of a part seen from one side are paired across its front, and each such pair looks at
-    the same far side); of each overlapping group only the deepest keeps its depth."""
-    out = depth.copy()
-    deep = np.flatnonzero(depth > 0)
-    if len(deep) < 2:
-        return out
-    corners = np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
-                        t[deep] + depth[deep, None] * normal[deep]], axis=1)
-    rects = shapely.polygons(corners)
-    n = len(deep)
-    if n <= _PAIRS_MAX:
-        # the pairs whose boxes meet, all at once (an area of overlap needs them to)
-        lo, hi = corners.min(axis=1), corners.max(axis=1)
-        a, b = np.triu_indices(n, 1)
-        meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
-        a, b = a[meet], b[meet]
-    else:
-        a, b = shapely.STRtree(rects).query(rects, predicate="intersects")
-        a, b = a[a < b], b[a < b]
+    the same far side); of each overlapping group only the deepest keeps its depth (the
+    first among equals)."""
+    (out,) = _once_many([(t, h, normal, depth)])
+    return out
+
+
+def _once_many(planes) -> list:
+    """:func:`_once` of many planes, ``(t, h, normal, depth)`` each: the candidate pairs found
+    plane by plane, GEOS's predicates and the grouping run once for all (a call per plane
+    was a third of a real scan's completeness once the rays had moved into a kernel)."""
+    outs = [depth.copy() for *_, depth in planes]
+    corners, firsts, seconds, deeps = [], [], [], []
+    at = 0
+    for t, h, normal, depth in planes:
+        deep = np.flatnonzero(depth > 0)
+        if len(deep) < 2:
+            deeps.append(None)
+            continue
+        c = np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
+                      t[deep] + depth[deep, None] * normal[deep]], axis=1)
+        n = len(deep)
+        if n <= _PAIRS_MAX:
+            # the pairs whose boxes meet, all at once (an area of overlap needs them to)
+            lo, hi = c.min(axis=1), c.max(axis=1)
+            a, b = _upper_pairs(n)
+            meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+            a, b = a[meet], b[meet]
+        else:
+            a, b = shapely.STRtree(shapely.polygons(c)).query(shapely.polygons(c), predicate="intersects")
+            a, b = a[a < b], b[a < b]
+        corners.append(c)
+        firsts.append(a + at)
+        seconds.append(b + at)
+        deeps.append((at, deep))
+        at += n
+    if not at:
+        return outs
+    rects = shapely.polygons(np.concatenate(corners))
+    a, b = np.concatenate(firsts), np.concatenate(seconds)
     # An area of overlap is an intersection of the interiors: GEOS's exact predicates, not an
     # overlay per pair (the Buddha's fifteen views: 15 thousand overlays, a tenth of the
     # completeness' time). A pair that only touches shares no area.
     shapely.prepare(rects)
     overlap = shapely.intersects(rects[a], rects[b]) & ~shapely.touches(rects[a], rects[b])
-    pairs = list(zip(a[overlap].tolist(), b[overlap].tolist()))
-    group = np.arange(n)
-
-    def root(i):
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-
-    for i, j in pairs:
-        group[root(i)] = root(j)
-    roots = np.array([root(i) for i in range(n)])
-    for r in np.unique(roots):
-        members = deep[roots == r]
-        keep = members[np.argmax(depth[members])]
-        out[members[members != keep]] = 0.0
-    return out
+    graph = coo_matrix((np.ones(int(overlap.sum()), np.int8), (a[overlap], b[overlap])), shape=(at, at))
+    _, group = connected_components(graph, directed=False)
+    depth_all = np.concatenate([planes[i][3][d[1]] for i, d in enumerate(deeps) if d is not None])
+    # each group's deepest keeps its depth: the first of the group sorted deepest first, then
+    # by position (np.argmax's first among equals)
+    order = np.lexsort((np.arange(at), -depth_all, group))
+    keep = np.zeros(at, bool)
+    keep[order[np.concatenate([[True], group[order][1:] != group[order][:-1]])]] = True
+    for out, d in zip(outs, deeps):
+        if d is not None:
+            start, deep = d
+            out[deep[~keep[start:start + len(deep)]]] = 0.0
+    return outs
 
 
-def _seen(plane, uv, tol, free_maps) -> np.ndarray:
-    """(N,) bool: which plane points (any shape (..., 2)) some view saw empty."""
-    xyz = plane.to_3d(uv.reshape(-1, 2))
-    out = np.zeros(len(xyz), bool)
+@functools.lru_cache(maxsize=_PAIRS_MAX)
+def _upper_pairs(n: int) -> tuple:
+    """np.triu_indices(n, 1), kept (a plane's gap count repeats from plane to plane)."""
+    a, b = np.triu_indices(n, 1)
+    a.flags.writeable = b.flags.writeable = False
+    return a, b
+
+
+def _seen_many(parts, free_maps, skip_none=None) -> list:
+    """Which points some view saw empty, for each ``(xyz (N, 3), tol (N,))`` of ``parts``,
+    all of them against each map at once: a (N,) bool per part. ``skip_none``: a list of
+    the same parts with None where a plane has none (those get None back)."""
+    if not parts:
+        return [None] * len(skip_none or [])
+    sizes = [len(x) for x, _ in parts]
+    xyz = np.concatenate([x for x, _ in parts])
+    tol = np.concatenate([t for _, t in parts])
+    seen = np.zeros(len(xyz), bool)
     for m in free_maps:
-        out |= m.seen_through(xyz, tol)
-    return out
+        seen |= m.seen_through(xyz, tol)
+    out = np.split(seen, np.cumsum(sizes)[:-1])
+    if skip_none is None:
+        return out
+    it = iter(out)
+    return [None if r is None else next(it) for r in skip_none]

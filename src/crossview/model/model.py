@@ -18,7 +18,7 @@ from ..sections.planes import as_family
 from ._close_walk import KEPT, TO_PYTHON
 from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
-from .hidden import gap_depths
+from .hidden import gap_depths_of_planes
 from .observe import observations, range_sigma
 from .pieces import Piece, as_f64, compact_pieces, merge_view
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
@@ -161,6 +161,9 @@ class CrossSectionModel:
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
+        # plane -> (its pieces' arrays, closed flags, _pair_index of them): gaps and completeness
+        # pair the same ends (an add asks for both)
+        self._paired: dict[int, tuple] = {}
         # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden))
         self._hidden: dict[int, tuple] = {}
         self._sides: dict[int, tuple] = {}  # plane -> (its pieces, the larger side of their box)
@@ -448,7 +451,7 @@ class CrossSectionModel:
 
     def _planes_gaps(self, ks) -> dict:
         """{plane: its gaps} for planes ``ks``, all ends taken to 3-D in one call."""
-        pairs = [(k, t, h, length) for k in ks for t, h, length in _pairs(self._pieces[k])]
+        pairs = [(k, t, h, length) for k in ks for t, h, length in self._plane_pairs(k, self._pieces[k])]
         out = {k: [] for k in ks}
         if not pairs:
             return out
@@ -489,7 +492,7 @@ class CrossSectionModel:
         """(mouth, depth, hidden length) of every gap, or plane ``plane``'s."""
         ks = range(len(self.planes)) if plane is None else [plane]
         extent = self._extent(self._pieces)
-        parts = [self._plane_hidden(k, self._pieces[k], len(self._free), extent) for k in ks]
+        parts = list(self._planes_hidden({k: self._pieces[k] for k in ks}, len(self._free), extent).values())
         if not parts:
             return np.zeros(0, bool), np.zeros(0), np.zeros(0)
         return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
@@ -509,21 +512,37 @@ class CrossSectionModel:
             sides.append(c[1])
         return max(sides, default=0.0)
 
-    def _plane_hidden(self, k: int, pieces: list, maps: int, extent: float) -> tuple:
-        """Plane k's (mouth, depth, hidden length) per gap for the pieces ``pieces``, the first
-        ``maps`` free-space maps and the model's ``extent`` (kept until any of them changes)."""
-        if all(p.closed for p in pieces):
-            return np.zeros(0, bool), np.zeros(0), np.zeros(0)
-        key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
-        c = self._hidden.get(k)
-        if c is not None and len(c[0][0]) == len(key[0]) and all(a is b for a, b in zip(c[0][0], key[0])) \
-                and c[0][1:] == key[1:]:
-            return c[1]
-        pairs = _pairs(pieces)
-        mouth, depth = gap_depths(self.planes[k], pieces, pairs, self._free[:maps], extent)
-        out = (mouth, depth, np.array([c for _, _, c in pairs], float) + 2 * depth)
-        self._hidden[k] = (key, out)
+    def _planes_hidden(self, pieces_by_plane: dict, maps: int, extent: float) -> dict:
+        """{plane: (mouth, depth, hidden length) per gap} for {plane: its pieces}, the first
+        ``maps`` free-space maps and the model's ``extent``; each plane's kept until any of
+        them changes, the planes worked out anew in one pass (gap_depths_of_planes)."""
+        out, todo = dict.fromkeys(pieces_by_plane), []  # (in the planes' order, worked out or not)
+        for k, pieces in pieces_by_plane.items():
+            if all(p.closed for p in pieces):
+                out[k] = (np.zeros(0, bool), np.zeros(0), np.zeros(0))
+                continue
+            key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
+            c = self._hidden.get(k)
+            if c is not None and len(c[0][0]) == len(key[0]) and all(a is b for a, b in zip(c[0][0], key[0])) \
+                    and c[0][1:] == key[1:]:
+                out[k] = c[1]
+            else:
+                todo.append((k, pieces, key, self._plane_pairs(k, pieces)))
+        depths = gap_depths_of_planes([(self.planes[k], pieces, pairs) for k, pieces, _, pairs in todo],
+                                      self._free[:maps], extent)
+        for (k, _, key, pairs), (mouth, depth) in zip(todo, depths):
+            out[k] = (mouth, depth, np.array([c for _, _, c in pairs], float) + 2 * depth)
+            self._hidden[k] = (key, out[k])
         return out
+
+    def _plane_pairs(self, k: int, pieces: list) -> list:
+        """:func:`_pairs` of plane k's ``pieces``, paired once while their points and closed
+        flags stay the same."""
+        c = self._paired.get(k)
+        if c is None or len(c[0]) != len(pieces) or any(a is not p.pts for a, p in zip(c[0], pieces)) \
+                or c[1] != [p.closed for p in pieces]:
+            c = self._paired[k] = ([p.pts for p in pieces], [p.closed for p in pieces], _pair_index(pieces))
+        return _pairs(pieces, c[2])
 
     def _completeness_of(self, pieces_by_plane: dict, maps: int) -> float:
         """Measured over measured plus hidden for {plane: its pieces} and the first ``maps`` maps."""
@@ -531,7 +550,7 @@ class CrossSectionModel:
         if measured == 0:
             return 0.0
         extent = self._extent(self._pieces if len(pieces_by_plane) < len(self._pieces) else pieces_by_plane)
-        hidden = sum(float(self._plane_hidden(k, ps, maps, extent)[-1].sum()) for k, ps in pieces_by_plane.items())
+        hidden = sum(float(h[-1].sum()) for h in self._planes_hidden(pieces_by_plane, maps, extent).values())
         return measured / (measured + hidden)
 
     def _completeness_now(self):
@@ -667,23 +686,30 @@ class _Still:
         return float(polyline_length(as_f64(self.pts), self.closed))
 
 
-def _pairs(pieces) -> list:
+def _pairs(pieces, index=None) -> list:
     """A plane's gaps as (piece whose tail starts it, piece whose head ends it, chord): the
-    open pieces' tails matched to their heads (the assignment of least total distance)."""
-    opened = [p for p in pieces if not p.closed]
+    open pieces' tails matched to their heads (the assignment of least total distance).
+    ``index``: the same as :func:`_pair_index` gives, when known."""
+    return [(pieces[a], pieces[b], c) for a, b, c in (_pair_index(pieces) if index is None else index)]
+
+
+def _pair_index(pieces) -> list:
+    """:func:`_pairs` as (index of the tail's piece, index of the head's, chord): what the
+    pieces' points and closed flags alone decide."""
+    opened = [i for i, p in enumerate(pieces) if not p.closed]
     if len(opened) == 1:
-        p = opened[0]
-        return [(p, p, float(np.hypot(*(p.pts[-1].astype(float) - p.pts[0]))))]
+        p = pieces[opened[0]]
+        return [(opened[0], opened[0], float(np.hypot(*(p.pts[-1].astype(float) - p.pts[0]))))]
     if not opened:
         return []
-    tails = np.array([p.pts[-1] for p in opened], float)
-    heads = np.array([p.pts[0] for p in opened], float)
+    tails = np.array([pieces[i].pts[-1] for i in opened], float)
+    heads = np.array([pieces[i].pts[0] for i in opened], float)
     cost = np.linalg.norm(tails[:, None, :] - heads[None, :, :], axis=-1)
     # a piece's tail may follow on to its own head only when the piece and that gap enclose a
     # region (a fragment of a few points along a silhouette does not: its "gap" to itself
     # would be its own length, and the contour past it unaccounted)
-    for i, p in enumerate(opened):
-        if not _could_close(p, float(cost[i, i])):
+    for i, k in enumerate(opened):
+        if not _could_close(pieces[k], float(cost[i, i])):
             cost[i, i] = _NEVER
     rows, cols = linear_sum_assignment(cost)
     return [(opened[a], opened[b], float(cost[a, b])) for a, b in zip(rows, cols)]
