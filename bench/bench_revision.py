@@ -10,8 +10,9 @@ compared too (they must agree unless the revision range changed them on purpose)
 
 Steps: the extraction of one 1024 x 1024 seed view on 120 and 300 planes; the three seed
 views' updates (1024 x 1024, 120 planes); the fusion alone (sections given) of the seed's three
-640 x 480 pinhole views (issue 21's); the fifteen Buddha scans' updates (where
-``../shared/data`` is present).
+640 x 480 pinhole views (issue 21's); the fifteen Buddha scans' updates, and the model's
+completeness after each of them (what every ``crossview add`` works out for its snapshot;
+the updates outside the clock), where ``../shared/data`` is present.
 
     python3 bench/bench_revision.py e915c58 [--rounds 30]
 """
@@ -139,6 +140,34 @@ def main():
             t = interleaved({k: (lambda k=k: buddha(k)) for k in sides}, max(5, args.rounds // 2))
             report("Buddha, 15 updates", t["now"][1:], t["then"][1:])
             print(f"  Buddha contour points: now {points['now']}, then {points['then']}")
+            # each side's models after every view, made once; the completeness of a fresh copy
+            # timed (a model keeps its gaps' depths until its pieces or maps change)
+            states = {k: [] for k in sides}
+            for k in sides:
+                model = sides[k].CrossSectionModel(fam[k])
+                for v in scans[k]:
+                    model.update(v)
+                    states[k].append(model.state())
+            found = {}
+
+            def completeness(k):
+                spent = 0.0
+                found[k] = []
+                for st in states[k]:
+                    model = sides[k].CrossSectionModel.from_state(fam[k], st)
+                    t0 = time.perf_counter()
+                    found[k].append(model.completeness)
+                    spent += time.perf_counter() - t0
+                return spent
+
+            spent = {k: [] for k in sides}
+            for r in range(max(5, args.rounds // 2)):
+                for k in list(sides) if r % 2 else list(sides)[::-1]:
+                    spent[k].append(completeness(k))
+            report("Buddha, completeness after each", spent["now"][1:], spent["then"][1:])
+            worst = max(abs(a - b) for a, b in zip(found["now"], found["then"]))
+            print(f"  Buddha completeness: now {found['now'][-1]!r}, then {found['then'][-1]!r}; "
+                  f"largest difference over the views {worst:.1e}")
 
 
 if __name__ == "__main__":
