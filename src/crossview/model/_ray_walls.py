@@ -17,16 +17,16 @@ _EPS = 1e-12
 
 
 @njit(cache=True, nogil=True)
-def ray_walls(mid, direction, skip, reach, pts, starts, closed, lo, hi, use_box):
+def ray_walls(mid, direction, skip, reach, pts, starts, closed, span, lo, hi, use_box):
     """(G,) distance from ``mid[i]`` to where ray i stops: its far end ``mid + reach d``,
-    clipped to the box ``lo``..``hi`` when ``use_box`` (0 for a ray that misses the box), and
-    cut at the first point of any piece it meets beyond ``skip``. Rays with ``reach <=
-    skip`` keep ``max(reach, 0)``.
+    clipped to its box ``lo[i]``..``hi[i]`` when ``use_box`` (0 for a ray that misses the
+    box), and cut at the first point of pieces ``span[i, 0]``..``span[i, 1] - 1`` (its
+    plane's) it meets beyond ``skip``. Rays with ``reach <= skip`` keep ``max(reach, 0)``.
 
     mid, direction : (G, 2) float64 (direction unit); skip, reach : (G,) float64;
     pts : (N, 2) float64, the pieces' points one after the other, ``starts`` (P + 1,) int64
     their offsets, ``closed`` (P,) bool (a loop's last point joins its first); pieces of one
-    point, and repeated points, hold no segment.
+    point, and repeated points, hold no segment. span : (G, 2) int64; lo, hi : (G, 2) float64.
     """
     g = mid.shape[0]
     out = np.empty(g)
@@ -47,11 +47,11 @@ def ray_walls(mid, direction, skip, reach, pts, starts, closed, lo, hi, use_box)
                 p = rx if a == 0 else ry
                 s = ax if a == 0 else ay
                 if p == 0.0:
-                    if s < lo[a] or s > hi[a]:
+                    if s < lo[i, a] or s > hi[i, a]:
                         inside = False
                 else:
-                    ta = (lo[a] - s) / p
-                    tb = (hi[a] - s) / p
+                    ta = (lo[i, a] - s) / p
+                    tb = (hi[i, a] - s) / p
                     if ta > tb:
                         ta, tb = tb, ta
                     t0 = max(t0, ta)
@@ -64,7 +64,7 @@ def ray_walls(mid, direction, skip, reach, pts, starts, closed, lo, hi, use_box)
             if t1 < 1.0:
                 far = np.hypot(ax + t1 * rx - mx, ay + t1 * ry - my)
         rr = rx * rx + ry * ry
-        for k in range(starts.shape[0] - 1):
+        for k in range(span[i, 0], span[i, 1]):
             a0, a1 = starts[k], starts[k + 1]
             if a1 - a0 < 2:
                 continue

@@ -98,35 +98,19 @@ def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
     """:func:`gap_depths` of many planes at once: ``items`` a sequence of ``(plane, pieces,
     pairs)``, the maps and ``extent`` shared; a ``(mouth, depth)`` per item, in order.
 
-    The same values as a call per plane: each probe is judged by each map on its own, so the
-    planes' probes meet each map in one pass (a call per plane and map was a third of a real
-    scan's completeness: 2,800 calls a view for the Buddha's fifteen).
+    The same values as a call per plane: every plane's gaps go through each step as one set
+    of arrays (each probe judged by each map on its own, each ray against its own plane's
+    pieces, each gap's rectangle against its own plane's), where a call per plane, and per
+    plane and map, cost more than the work (2,800 calls a view for the Buddha's fifteen).
     """
-    geo = [_probes(plane, pieces, pairs, extent) if pairs else None for plane, pieces, pairs in items]
-    live = [g for g in geo if g is not None]
-    # which gaps open into a concavity: their outer half disc seen empty
-    for g, seen in zip(live, _seen_many([(g["probe_xyz"], g["probe_tol"]) for g in live], free_maps)):
-        g["mouth"] = seen.reshape(len(g["r"]), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
-    # far sides: outward, to the first sample seen empty, at most the cap
-    rays = [_far_rays(g) for g in live]
-    for g, ray, hit in zip(live, rays, _seen_many([r for r in rays if r is not None], free_maps, skip_none=rays)):
-        g["out_depth"] = np.zeros(len(g["r"]))
-        if ray is not None:
-            far = g["far"]
-            hit = hit.reshape(len(far), SAMPLES)
-            first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
-            g["out_depth"][far] = first / SAMPLES * g["cap"][far]
-    parts = [_depths(g) for g in live]  # (each plane's mouths, and its gaps' rectangles and depths)
-    once = iter(_once_many([rect for _, rect in parts]))
-    mouths = iter([m for m, _ in parts])
-    return [(np.zeros(0, bool), np.zeros(0)) if g is None else (next(mouths), next(once)) for g in geo]
-
-
-def _probes(plane, pieces, pairs, extent) -> dict:
-    """One plane's gaps: their chords' frames, and the probes of their outer half discs in
-    the modeling frame."""
-    t = np.array([p.pts[-1] for p, _, _ in pairs], float)
-    h = np.array([q.pts[0] for _, q, _ in pairs], float)
+    sizes = np.array([len(pairs) for _, _, pairs in items], np.int64)
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)  # each plane's gaps
+    if not bounds[-1]:
+        return [(np.zeros(0, bool), np.zeros(0)) for _ in items]
+    live = np.flatnonzero(sizes)
+    every = [g for _, _, pairs in items for g in pairs]
+    t = np.array([p.pts[-1] for p, _, _ in every], float)
+    h = np.array([q.pts[0] for _, q, _ in every], float)
     d = h - t
     r = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
     along = d / r[:, None]
@@ -137,54 +121,66 @@ def _probes(plane, pieces, pairs, extent) -> dict:
     dirs = np.cos(angles)[None, :, None] * along[:, None, :] + np.sin(angles)[None, :, None] * outward[:, None, :]
     probes = np.concatenate([mid[:, None, :] + f * r[:, None, None] * dirs for f in radii], axis=1)
     tol = r / SAMPLES
-    return {"plane": plane, "pieces": pieces, "t": t, "h": h, "r": r, "outward": outward, "mid": mid, "tol": tol,
-            "cap": np.maximum(r, float(extent)),  # how far a far side may run out
-            "probe_xyz": plane.to_3d(probes.reshape(-1, 2)), "probe_tol": np.repeat(tol, probes.shape[1])}
-
-
-def _far_rays(g: dict):
-    """(samples in the modeling frame, their tolerances) along the far sides' outward
-    normals, or None when every gap of the plane is a mouth."""
-    far = g["far"] = np.flatnonzero(~g["mouth"])
-    if not len(far):
-        return None
-    s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * g["cap"][far, None, None]
-    ray = g["mid"][far, None, :] + s * g["outward"][far, None, :]
-    return g["plane"].to_3d(ray.reshape(-1, 2)), np.repeat(g["tol"][far], SAMPLES)
-
-
-def _depths(g: dict) -> tuple:
-    """(mouth, (t, h, normal, depth)) of one plane's gaps, their probes judged: the depths
-    before :func:`_once_many` counts each stretch of unseen space once."""
-    pieces, mid, outward, tol, mouth = g["pieces"], g["mid"], g["outward"], g["tol"], g["mouth"]
-    allp = np.vstack([np.asarray(p.pts, float) for p in pieces])
+    cap = np.maximum(r, float(extent))  # how far a far side may run out
+    # which gaps open into a concavity: their outer half disc seen empty (each plane's probes
+    # to the modeling frame by its own plane, as a call per plane made them)
+    xyz = np.concatenate([items[k][0].to_3d(probes[bounds[k]:bounds[k + 1]].reshape(-1, 2)) for k in live])
+    seen = _seen_all(xyz, np.repeat(tol, probes.shape[1]), free_maps)
+    mouth = seen.reshape(len(r), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
+    # far sides: outward, to the first sample seen empty, at most the cap
+    out_depth = np.zeros(len(r))
+    far = np.flatnonzero(~mouth)
+    if len(far):
+        s = (np.arange(1, SAMPLES + 1) / SAMPLES)[None, :, None] * cap[far, None, None]
+        ray = mid[far, None, :] + s * outward[far, None, :]
+        cut = np.searchsorted(far, bounds)  # each plane's far sides
+        xyz = np.concatenate([items[k][0].to_3d(ray[cut[k]:cut[k + 1]].reshape(-1, 2)) for k in live
+                              if cut[k + 1] > cut[k]])
+        hit = _seen_all(xyz, np.repeat(tol[far], SAMPLES), free_maps).reshape(len(far), SAMPLES)
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
+        out_depth[far] = first / SAMPLES * cap[far]
+    # every gap, inward: to the first measured contour or its plane's box of pieces (a mouth's
+    # concavity; and a far side's chord may cross the concavity it hides, from deep on one
+    # wall to the mouth of the other, the hidden contour then lying on the material's side)
+    pieces = [q for k in live for q in items[k][1]]
+    pts = np.concatenate([np.asarray(q.pts, float) for q in pieces])
     starts = np.zeros(len(pieces) + 1, np.int64)
-    np.cumsum([len(p) for p in pieces], out=starts[1:])
-    walls = (allp, starts, np.array([p.closed for p in pieces], bool))
-    box = (allp.min(axis=0), allp.max(axis=0))
-    # every gap, inward: to the first measured contour or the pieces' box (a mouth's concavity;
-    # and a far side's chord may cross the concavity it hides, from deep on one wall to the
-    # mouth of the other, the hidden contour then lying on the material's side)
-    across = float(np.hypot(*(allp.max(axis=0) - allp.min(axis=0))))
-    in_depth = _to_wall(mid, -outward, np.full(len(mid), across), 2 * tol, walls, box)
+    np.cumsum([len(q) for q in pieces], out=starts[1:])
+    first_piece = np.concatenate([[0], np.cumsum([len(items[k][1]) for k in live])]).astype(np.int64)
+    at = starts[first_piece[:-1]]  # each live plane's first point
+    lo, hi = np.minimum.reduceat(pts, at, axis=0), np.maximum.reduceat(pts, at, axis=0)
+    plane_of = np.repeat(np.arange(len(live)), sizes[live])  # each gap's live plane
+    span = np.column_stack([first_piece[:-1], first_piece[1:]])[plane_of]
+    walls = (pts, starts, np.array([q.closed for q in pieces], bool))
+    across = np.hypot(*(hi - lo).T)[plane_of]
+    in_depth = _to_wall(mid, -outward, across, 2 * tol, walls, (lo[plane_of], hi[plane_of]), span)
     # (and outward, too, the missing contour cannot run through a measured one)
-    out_depth = _to_wall(mid, outward, g["out_depth"], 2 * tol, walls, None)
+    out_depth = _to_wall(mid, outward, out_depth, 2 * tol, walls, None, span)
     inward = mouth | (in_depth > out_depth)
-    depth = np.where(inward, in_depth, out_depth)
-    return mouth, (g["t"], g["h"], np.where(inward, -1.0, 1.0)[:, None] * outward, depth)
+    depth = _once_all(t, h, np.where(inward, -1.0, 1.0)[:, None] * outward, np.where(inward, in_depth, out_depth),
+                      bounds)
+    return [(mouth[a:b], depth[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _to_wall(mid, direction, reach, skip, walls, box) -> np.ndarray:
+def _to_wall(mid, direction, reach, skip, walls, box, span=None) -> np.ndarray:
     """(G,) distances from each ``mid`` (G, 2) along its ``direction`` (unit) to the first
-    measured contour beyond ``skip``, at most ``reach`` (and within ``box``, ``(lo, hi)``, when
-    given; 0 for a ray that lies outside it). ``walls``: the plane's pieces as (points,
-    offsets, closed). One kernel pass for all the gaps of a plane (a GEOS intersection per
-    plane, and before that per gap, was most of a real scan's completeness)."""
+    measured contour beyond ``skip``, at most ``reach`` (and within ``box``, ``(lo, hi)``, each
+    (2,) or (G, 2), when given; 0 for a ray that lies outside it). ``walls``: pieces as
+    (points, offsets, closed); ``span`` (G, 2): the pieces each ray meets (default all). One
+    kernel pass for all the gaps (a GEOS intersection per plane, and before that per gap,
+    was most of a real scan's completeness)."""
     pts, starts, closed = walls
+    g = len(mid)
+    if span is None:
+        span = np.tile(np.array([0, len(closed)], np.int64), (g, 1))
     lo, hi = box if box is not None else (np.zeros(2), np.zeros(2))
+    # (a copy, never a read-only broadcast: numba compiles once per read-only flag)
+    f = (lambda a: np.array(np.broadcast_to(np.asarray(a, np.float64), (g, 2)), order="C"))
     return ray_walls(np.ascontiguousarray(mid, np.float64), np.ascontiguousarray(direction, np.float64),
                      np.ascontiguousarray(skip, np.float64), np.ascontiguousarray(reach, np.float64),
-                     pts, starts, closed, lo, hi, box is not None)
+                     np.ascontiguousarray(pts, np.float64), np.ascontiguousarray(starts, np.int64),
+                     np.ascontiguousarray(closed, np.bool_), np.ascontiguousarray(span, np.int64), f(lo), f(hi),
+                     box is not None)
 
 
 def _once(t, h, normal, depth) -> np.ndarray:
@@ -193,61 +189,57 @@ def _once(t, h, normal, depth) -> np.ndarray:
     of a part seen from one side are paired across its front, and each such pair looks at
     the same far side); of each overlapping group only the deepest keeps its depth (the
     first among equals)."""
-    (out,) = _once_many([(t, h, normal, depth)])
-    return out
+    return _once_all(t, h, normal, depth, np.array([0, len(depth)], np.int64))
 
 
-def _once_many(planes) -> list:
-    """:func:`_once` of many planes, ``(t, h, normal, depth)`` each: the candidate pairs found
-    plane by plane, GEOS's predicates and the grouping run once for all (a call per plane
-    was a third of a real scan's completeness once the rays had moved into a kernel)."""
-    outs = [depth.copy() for *_, depth in planes]
-    corners, firsts, seconds, deeps = [], [], [], []
-    at = 0
-    for t, h, normal, depth in planes:
-        deep = np.flatnonzero(depth > 0)
-        if len(deep) < 2:
-            deeps.append(None)
+def _once_all(t, h, normal, depth, bounds) -> np.ndarray:
+    """:func:`_once` of many planes' gaps, plane k's ``bounds[k]``..``bounds[k + 1] - 1``: the
+    candidate pairs found plane by plane, GEOS's predicates and the grouping run once for all
+    (a call per plane was a third of a real scan's completeness once the rays had moved into
+    a kernel)."""
+    out = depth.copy()
+    deep = np.flatnonzero(depth > 0)
+    if len(deep) < 2:
+        return out
+    corners = np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
+                        t[deep] + depth[deep, None] * normal[deep]], axis=1)
+    cut = np.searchsorted(deep, bounds)  # each plane's deep gaps
+    firsts, seconds = [], []
+    for a, b in zip(cut[:-1], cut[1:]):
+        n = int(b - a)
+        if n < 2:
             continue
-        c = np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
-                      t[deep] + depth[deep, None] * normal[deep]], axis=1)
-        n = len(deep)
         if n <= _PAIRS_MAX:
-            # the pairs whose boxes meet, all at once (an area of overlap needs them to)
-            lo, hi = c.min(axis=1), c.max(axis=1)
-            a, b = _upper_pairs(n)
-            meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
-            a, b = a[meet], b[meet]
+            i, j = _upper_pairs(n)
         else:
-            a, b = shapely.STRtree(shapely.polygons(c)).query(shapely.polygons(c), predicate="intersects")
-            a, b = a[a < b], b[a < b]
-        corners.append(c)
-        firsts.append(a + at)
-        seconds.append(b + at)
-        deeps.append((at, deep))
-        at += n
-    if not at:
-        return outs
-    rects = shapely.polygons(np.concatenate(corners))
+            rects = shapely.polygons(corners[a:b])
+            i, j = shapely.STRtree(rects).query(rects, predicate="intersects")
+            i, j = i[i < j], j[i < j]
+        firsts.append(i + a)
+        seconds.append(j + a)
+    if not firsts:
+        return out
     a, b = np.concatenate(firsts), np.concatenate(seconds)
+    # the pairs whose boxes meet (an area of overlap needs them to)
+    lo, hi = corners.min(axis=1), corners.max(axis=1)
+    meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
+    a, b = a[meet], b[meet]
+    rects = shapely.polygons(corners)
     # An area of overlap is an intersection of the interiors: GEOS's exact predicates, not an
     # overlay per pair (the Buddha's fifteen views: 15 thousand overlays, a tenth of the
     # completeness' time). A pair that only touches shares no area.
     shapely.prepare(rects)
     overlap = shapely.intersects(rects[a], rects[b]) & ~shapely.touches(rects[a], rects[b])
-    graph = coo_matrix((np.ones(int(overlap.sum()), np.int8), (a[overlap], b[overlap])), shape=(at, at))
+    n = len(deep)
+    graph = coo_matrix((np.ones(int(overlap.sum()), np.int8), (a[overlap], b[overlap])), shape=(n, n))
     _, group = connected_components(graph, directed=False)
-    depth_all = np.concatenate([planes[i][3][d[1]] for i, d in enumerate(deeps) if d is not None])
     # each group's deepest keeps its depth: the first of the group sorted deepest first, then
     # by position (np.argmax's first among equals)
-    order = np.lexsort((np.arange(at), -depth_all, group))
-    keep = np.zeros(at, bool)
+    order = np.lexsort((np.arange(n), -depth[deep], group))
+    keep = np.zeros(n, bool)
     keep[order[np.concatenate([[True], group[order][1:] != group[order][:-1]])]] = True
-    for out, d in zip(outs, deeps):
-        if d is not None:
-            start, deep = d
-            out[deep[~keep[start:start + len(deep)]]] = 0.0
-    return outs
+    out[deep[~keep]] = 0.0
+    return out
 
 
 @functools.lru_cache(maxsize=_PAIRS_MAX)
@@ -258,20 +250,9 @@ def _upper_pairs(n: int) -> tuple:
     return a, b
 
 
-def _seen_many(parts, free_maps, skip_none=None) -> list:
-    """Which points some view saw empty, for each ``(xyz (N, 3), tol (N,))`` of ``parts``,
-    all of them against each map at once: a (N,) bool per part. ``skip_none``: a list of
-    the same parts with None where a plane has none (those get None back)."""
-    if not parts:
-        return [None] * len(skip_none or [])
-    sizes = [len(x) for x, _ in parts]
-    xyz = np.concatenate([x for x, _ in parts])
-    tol = np.concatenate([t for _, t in parts])
+def _seen_all(xyz, tol, free_maps) -> np.ndarray:
+    """(N,) bool: which points (N, 3) some view saw empty, ``tol`` (N,) model units."""
     seen = np.zeros(len(xyz), bool)
     for m in free_maps:
         seen |= m.seen_through(xyz, tol)
-    out = np.split(seen, np.cumsum(sizes)[:-1])
-    if skip_none is None:
-        return out
-    it = iter(out)
-    return [None if r is None else next(it) for r in skip_none]
+    return seen
