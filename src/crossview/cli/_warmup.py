@@ -32,11 +32,12 @@ from pathlib import Path
 #: merge_core's 5.1-6.0 s; _close_walk.finish_view measured 2026-12-24 (session 23) at 15-17 s
 #: beside merge_view's 29.5 s on a machine twice as slow, so counted at half merge_view's, and
 #: with absorb_redundant's screen inside it (session 24) at 22.5-26.9 s against 16.4 s, so 1.5x
-#: that; to share the work out evenly; the others count 0.4 s.
+#: that; the completeness' _ray_walls.ray_walls 1.3 s (session 25); to share the work out
+#: evenly; the others count 0.4 s.
 _COST = {"crossview.sections._tracing:trace_curves": 6.9, "crossview.model._merge_walk:merge_view": 15.0,
          "crossview.model._close_walk:finish_view": 12.0,
          "crossview.rbuffer._kernels:cull_beams": 3.0, "crossview.sections._pixels:find_active_cells": 1.9,
-         "crossview.model._kernels:any_far": 1.3,
+         "crossview.model._kernels:any_far": 1.3, "crossview.model._ray_walls:ray_walls": 1.3,
          "crossview.sections._tracing:to_plane_frames": 0.8, "crossview.rbuffer._kernels:record_hits": 0.7,
          "crossview.model._kernels:observation_weights": 0.6,
          "crossview.model.pieces:_dp_kept_many": 2.0, "crossview.model._kernels:redundancy_candidates": 1.0,
