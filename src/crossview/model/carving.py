@@ -15,7 +15,6 @@ neighbours, rounded towards the sensor), 16 bits per bin.
 from __future__ import annotations
 
 import functools
-import itertools
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -241,9 +240,11 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
     if not opened:
         return {}, 0
     # every open point of every plane against each map at once
-    offsets = np.array([0, *itertools.accumulate(len(p) for _, _, p in opened)], np.int64)
+    sizes = np.fromiter((len(p) for _, _, p in opened), np.int64, len(opened))
+    offsets = np.zeros(len(opened) + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
     q = np.concatenate([p.pts for _, _, p in opened]).astype(np.float64)
-    pts = planes.to_3d(np.repeat(np.array([k for k, _, _ in opened]), np.diff(offsets)), q)
+    pts = planes.to_3d(np.repeat(np.fromiter((k for k, _, _ in opened), np.int64, len(opened)), sizes), q)
     tol = 3.0 * np.concatenate([p.sig for _, _, p in opened]).astype(np.float64) \
         + CARVE_FP * np.concatenate([p.fp for _, _, p in opened]).astype(np.float64)
     seen = np.zeros(len(pts), bool)
@@ -252,7 +253,7 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
             seen |= fmap.seen_through(pts, tol)
     else:
         seen |= maps[-1].seen_through(pts, tol)
-        fresh = np.repeat(np.array([bool(changed(k, p)) for k, _, p in opened]), np.diff(offsets))
+        fresh = np.repeat(np.fromiter((bool(changed(k, p)) for k, _, p in opened), bool, len(opened)), sizes)
         if fresh.any():
             # (the changed points picked out once, not once per map: with fifteen views the
             # copies and the masked writes were most of the carving's time)
@@ -261,12 +262,11 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
             for fmap in maps[:-1]:
                 seen_f |= fmap.seen_through(pf, tf)
             seen[fresh] |= seen_f
+    cut_mask = _long_runs_all(seen, offsets, CARVE_RUN)
     cuts = {}
-    for j in np.flatnonzero(np.add.reduceat(seen, offsets[:-1])):  # only pieces with a seen point
+    for j in np.flatnonzero(np.add.reduceat(cut_mask, offsets[:-1]) if len(cut_mask) else []):
         (k, i, p), a, b = opened[j], offsets[j], offsets[j + 1]
-        s = _long_runs(seen[a:b], CARVE_RUN)
-        if s.any():
-            cuts.setdefault(k, {})[i] = s
+        cuts.setdefault(k, {})[i] = cut_mask[a:b]
     removed = 0
     out = {}
     for k, by_piece in cuts.items():
@@ -298,6 +298,24 @@ def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
         if b - a >= n:
             out[a:b] = True
     return out
+
+
+def _long_runs_all(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
+    """:func:`_long_runs` of every piece at once, piece j being ``flags[offsets[j]:offsets[j + 1]]``
+    (a loop over the pieces that a view saw through somewhere was a quarter of the carving's
+    time with fifteen views)."""
+    f = np.asarray(flags, bool)
+    if not len(f):
+        return f.copy()
+    piece = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    # a run starts at a piece's first point or where the flag changes
+    start = np.ones(len(f), bool)
+    start[1:] = (f[1:] != f[:-1]) | (piece[1:] != piece[:-1])
+    run = np.cumsum(start) - 1
+    long_run = np.bincount(run) >= n
+    # a piece seen through everywhere goes whole, whatever its length
+    everywhere = np.logical_and.reduceat(f, offsets[:-1]) & (np.diff(offsets) > 0)
+    return f & (long_run[run] | everywhere[piece])
 
 
 def _split_unseen(p: Piece, seen: np.ndarray) -> list:
