@@ -161,8 +161,8 @@ class CrossSectionModel:
         self.views: list[str] = []
         self._mesh = None  # cached surface of the current state
         self._gaps: dict[int, list] = {}  # plane -> its gaps, until the plane changes
-        # plane -> (its pieces' arrays, closed flags, _pair_index of them): gaps and completeness
-        # pair the same ends (an add asks for both)
+        # plane -> (its pieces' arrays, closed flags, _pair_index of them, which open ones may
+        # close on themselves): gaps and completeness pair the same ends (an add asks for both)
         self._paired: dict[int, tuple] = {}
         # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden))
         self._hidden: dict[int, tuple] = {}
@@ -541,7 +541,13 @@ class CrossSectionModel:
         c = self._paired.get(k)
         if c is None or len(c[0]) != len(pieces) or any(a is not p.pts for a, p in zip(c[0], pieces)) \
                 or c[1] != [p.closed for p in pieces]:
-            c = self._paired[k] = ([p.pts for p in pieces], [p.closed for p in pieces], _pair_index(pieces))
+            # (whether an open piece may close on itself is its points' own property: kept for
+            # the pieces this plane still holds, most of them when a view changed a few)
+            known = c[3] if c is not None else {}
+            closable = {id(p.pts): known[id(p.pts)] for p in pieces
+                        if id(p.pts) in known and known[id(p.pts)][0] is p.pts}
+            c = self._paired[k] = ([p.pts for p in pieces], [p.closed for p in pieces],
+                                   _pair_index(pieces, closable), closable)
         return _pairs(pieces, c[2])
 
     def _completeness_of(self, pieces_by_plane: dict, maps: int) -> float:
@@ -693,9 +699,11 @@ def _pairs(pieces, index=None) -> list:
     return [(pieces[a], pieces[b], c) for a, b, c in (_pair_index(pieces) if index is None else index)]
 
 
-def _pair_index(pieces) -> list:
+def _pair_index(pieces, closable: dict | None = None) -> list:
     """:func:`_pairs` as (index of the tail's piece, index of the head's, chord): what the
-    pieces' points and closed flags alone decide."""
+    pieces' points and closed flags alone decide. ``closable``: {id(points): (points, whether
+    the open piece may close on itself)}, read where it holds a piece's points and filled in
+    for the others."""
     opened = [i for i, p in enumerate(pieces) if not p.closed]
     if len(opened) == 1:
         p = pieces[opened[0]]
@@ -709,7 +717,13 @@ def _pair_index(pieces) -> list:
     # region (a fragment of a few points along a silhouette does not: its "gap" to itself
     # would be its own length, and the contour past it unaccounted)
     for i, k in enumerate(opened):
-        if not _could_close(pieces[k], float(cost[i, i])):
+        p = pieces[k]
+        known = None if closable is None else closable.get(id(p.pts))
+        if known is None or known[0] is not p.pts:
+            known = (p.pts, _could_close(p, float(cost[i, i])))
+            if closable is not None:
+                closable[id(p.pts)] = known
+        if not known[1]:
             cost[i, i] = _NEVER
     rows, cols = linear_sum_assignment(cost)
     return [(opened[a], opened[b], float(cost[a, b])) for a, b in zip(rows, cols)]
