@@ -141,6 +141,10 @@ def test_the_depth_rays_stop_at_the_first_contour_within_the_box():
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
         stopped = (got < np.maximum(reach, 0)) & (got > 0)
         assert stopped.sum() > 50 and (got == 0).sum() > 20  # (rays meeting walls, and rays outside the box)
+    # a ray that meets nothing, unclipped, runs its reach exactly (as GEOS's caller took it):
+    # gaps whose rays meet nothing then tie exactly, and the first keeps the depth they share
+    free = want == np.maximum(reach, 0)
+    assert free.sum() > 50 and np.array_equal(got[free], want[free])
 
 
 def test_the_depth_rays_on_exact_geometry_stop_where_geos_says():

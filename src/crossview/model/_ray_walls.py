@@ -41,8 +41,11 @@ def ray_walls(mid, direction, skip, reach, pts, starts, closed, span, lo, hi, us
         bx = mx + reach[i] * direction[i, 0]
         by = my + reach[i] * direction[i, 1]
         rx, ry = bx - ax, by - ay
-        far = np.hypot(bx - mx, by - my)
+        # (unclipped, the reach itself, as GEOS's caller took it: gaps whose rays meet nothing
+        # then tie exactly, and the first of them keeps the depth they share)
+        far = reach[i]
         if use_box:
+            far = np.hypot(bx - mx, by - my)  # (GEOS's clipped ray ends at b, measured from mid)
             t0, t1, inside = 0.0, 1.0, True
             for a in range(2):
                 p = rx if a == 0 else ry
