@@ -140,14 +140,22 @@ def test_the_long_run_screen_of_all_pieces_at_once_is_each_pieces_own():
     # carve cuts a piece where a view saw through CARVE_RUN points in a row or more, or all of
     # it however short: the screen of every piece at once against the rule piece by piece,
     # with runs that would join across a piece's end
-    from crossview.model.carving import _long_runs, _long_runs_all
+    from crossview.model.carving import _long_runs_all, _runs
+
+    def one_piece(f, n):
+        if f.all():
+            return f.copy()
+        out = np.zeros_like(f)
+        for a, b in _runs(f):
+            out[a:b] = b - a >= n
+        return out
 
     rng = np.random.default_rng(3)
     sizes = np.concatenate([rng.integers(1, 30, 300), [1, 2, 3, 3, 5]])
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     flags = rng.random(offsets[-1]) < rng.choice([0.2, 0.6, 0.95, 1.0], len(sizes)).repeat(sizes)
     got = _long_runs_all(flags, offsets, 3)
-    want = np.concatenate([_long_runs(flags[a:b], 3) for a, b in zip(offsets[:-1], offsets[1:])])
+    want = np.concatenate([one_piece(flags[a:b], 3) for a, b in zip(offsets[:-1], offsets[1:])])
     assert np.array_equal(got, want)
     whole = [j for j, (a, b) in enumerate(zip(offsets[:-1], offsets[1:])) if flags[a:b].all() and b - a < 3]
     assert whole and got.sum() > 0 and (got != flags).sum() > 0  # (short pieces seen whole, short runs left)

@@ -1,8 +1,8 @@
 """Kernel: how far rays from gaps' midpoints run before they meet a plane's measured contour.
 
-What :func:`crossview.model.hidden._to_wall` asks of GEOS (a ray clipped to the pieces' box,
+What :func:`crossview.model.hidden._to_wall` asked of GEOS (a ray clipped to the pieces' box,
 then cut at its first crossing of any piece), as one pass over the plane's segments per
-ray: a GEOS intersection builds an overlay of the rays and every piece, about a third of a
+ray: a GEOS intersection built an overlay of the rays and every piece, about a third of a
 real scan's completeness (the Buddha's: some 20 rays and 300 segments a plane, 95 planes a
 view).
 """

@@ -287,23 +287,10 @@ def _runs(flags: np.ndarray):
     return zip(edges[::2], edges[1::2])
 
 
-def _long_runs(flags: np.ndarray, n: int) -> np.ndarray:
-    """``flags`` with runs of True shorter than ``n`` cleared (unless the run is all of them:
-    a fragment of a few points seen through everywhere goes too)."""
-    f = np.asarray(flags, bool)
-    if f.all():
-        return f.copy()
-    out = np.zeros_like(f)
-    for a, b in _runs(f):
-        if b - a >= n:
-            out[a:b] = True
-    return out
-
-
 def _long_runs_all(flags: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
-    """:func:`_long_runs` of every piece at once, piece j being ``flags[offsets[j]:offsets[j + 1]]``
-    (a loop over the pieces that a view saw through somewhere was a quarter of the carving's
-    time with fifteen views)."""
+    """``flags`` with, in each piece j (``flags[offsets[j]:offsets[j + 1]]``), the runs of True
+    shorter than ``n`` cleared, unless the run is all of that piece (a fragment of a few points
+    seen through everywhere goes too). All pieces at once, not a loop over them."""
     f = np.asarray(flags, bool)
     if not len(f):
         return f.copy()

@@ -523,8 +523,7 @@ class CrossSectionModel:
                 continue
             key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
             c = self._hidden.get(k)
-            if c is not None and len(c[0][0]) == len(key[0]) and all(a is b for a, b in zip(c[0][0], key[0])) \
-                    and c[0][1:] == key[1:]:
+            if c is not None and _holds(c[0][:2], pieces) and c[0][2:] == key[2:]:
                 out[k] = c[1]
             else:
                 todo.append((k, pieces, key, self._plane_pairs(k, pieces)))
@@ -539,8 +538,7 @@ class CrossSectionModel:
         """:func:`_pairs` of plane k's ``pieces``, paired once while their points and closed
         flags stay the same."""
         c = self._paired.get(k)
-        if c is None or len(c[0]) != len(pieces) or any(a is not p.pts for a, p in zip(c[0], pieces)) \
-                or c[1] != [p.closed for p in pieces]:
+        if c is None or not _holds(c[:2], pieces):
             # (whether an open piece may close on itself is its points' own property: kept for
             # the pieces this plane still holds, most of them when a view changed a few)
             known = c[3] if c is not None else {}
@@ -690,6 +688,14 @@ class _Still:
     @property
     def length(self) -> float:
         return float(polyline_length(as_f64(self.pts), self.closed))
+
+
+def _holds(held, pieces) -> bool:
+    """Whether ``held``, (points arrays, closed flags) as a cache keeps a plane's pieces, is
+    ``pieces`` now: the same arrays (an update gives a piece it changes new ones) and flags."""
+    pts, closed = held
+    return len(pts) == len(pieces) and all(a is p.pts for a, p in zip(pts, pieces)) \
+        and list(closed) == [p.closed for p in pieces]
 
 
 def _pairs(pieces, index=None) -> list:
