@@ -22,6 +22,7 @@ from urllib.parse import quote
 import numpy as np
 
 from .._files import os_error
+from .._workers import worker
 from ..errors import FileFormatError, InputError
 from ..model import CrossSectionModel
 from ..model.carving import maps_from_state, maps_state
@@ -356,6 +357,10 @@ class ModelDatabase:
         if not store and source is None:
             raise InputError("add: a view kept by reference needs its source file")
         key = CrossSectionModel.view_hash(view)
+        # The view's own record (its ranges and beam grid compressed: a real scan's 60 ms,
+        # whatever the model holds) is made on a helper thread while this one fuses: zlib
+        # releases the GIL.
+        record = worker("store").submit(view_record, view, key, None, source, store)
         fused = self._fused
         self._fused = None  # until this add commits
         # The write lock first: another process's add waits here until this one commits, and
@@ -374,8 +379,8 @@ class ModelDatabase:
             summary = model.update(view, sections)
             new_maps = list(model.free_space[maps_before:])
             seq = last + 1
-            _insert_view(conn, seq, view_record(view, key, None, source, store), _npz(_sections_arrays(sections)),
-                         _npz(maps_state(new_maps)) if new_maps else None, _state_blob(model), model)
+            _insert_view(conn, seq, record.result(), _sections_arrays(sections),
+                         maps_state(new_maps) if new_maps else None, model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
         self._fused = (seq, model)
@@ -414,8 +419,8 @@ class ModelDatabase:
             if len(model.views) != last + 1:
                 raise InputError(f"{self.path}: the fused model holds {len(model.views)} views, the file {last}: "
                                  f"it is not this file's model plus one view")
-            _insert_view(conn, last + 1, record, _npz(record["sections"]),
-                         _npz(maps_state([free_map])) if free_map is not None else None, _state_blob(model), model)
+            _insert_view(conn, last + 1, record, record["sections"],
+                         maps_state([free_map]) if free_map is not None else None, model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (record["units"],))
         self._fused = (last + 1, model)
@@ -483,16 +488,25 @@ def view_record(view: RangeImage, key: str, sections, source: Path | None = None
     return rec
 
 
-def _state_blob(model) -> bytes:
+def _snapshot_state(model) -> dict:
     """The model's state as a snapshot stores it: without the free-space maps (each view's
     own map is stored with its view)."""
     state = model.state()
     for key in ("free_meta", "free_shape", "free_q"):
         state.pop(key)
-    return _npz(state)
+    return state
 
 
-def _insert_view(conn, seq: int, rec: dict, sec_blob: bytes, free_blob, state_blob: bytes, model) -> None:
+def _insert_view(conn, seq: int, rec: dict, sections: dict, free_map: dict | None, model) -> None:
+    """Write view ``seq``: its record, its sections' and free-space map's arrays, and the
+    snapshot of ``model`` after it, with the snapshot's figures."""
+    # The arrays are compressed on a helper thread while this one works out the model's
+    # completeness (the snapshot's 20-30 ms and the figures' as long, one beside the other).
+    pool = worker("store")
+    blobs = [pool.submit(_npz, a) if a is not None else None for a in (sections, free_map, _snapshot_state(model))]
+    figures = (model.completeness, model.closed_planes, len(model.gaps()),
+               model.volume if isinstance(model.planes, ParallelPlanes) else None)  # (a volume needs parallel planes)
+    sec_blob, free_blob, state_blob = (None if b is None else b.result() for b in blobs)
     conn.execute(
         "INSERT INTO views (seq, name, hash, units, device, pose, noise, max_range, ranges, source_path, "
         "source_hash, added_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
@@ -501,6 +515,4 @@ def _insert_view(conn, seq: int, rec: dict, sec_blob: bytes, free_blob, state_bl
     conn.execute("INSERT INTO sections VALUES (?, ?)", (seq, sec_blob))
     if free_blob is not None:
         conn.execute("INSERT INTO freespace VALUES (?, ?)", (seq, free_blob))
-    conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)",
-                 (seq, state_blob, model.completeness, model.closed_planes, len(model.gaps()),
-                  model.volume if isinstance(model.planes, ParallelPlanes) else None))  # (a volume needs parallel planes)
+    conn.execute("INSERT INTO snapshots VALUES (?, ?, ?, ?, ?, ?)", (seq, state_blob, *figures))
