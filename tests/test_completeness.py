@@ -208,3 +208,38 @@ def test_overlapping_unseen_space_is_counted_once_by_its_deepest_gap(n):
         want[members[members != members[np.argmax(depth[members])]]] = 0.0
     assert np.array_equal(got, want)
     assert (got[deep] == 0).sum() > 0 and (got[deep] > 0).sum() > 1  # (groups of several, and several groups)
+
+
+def test_values_kept_from_fewer_maps_are_those_worked_out_afresh(monkeypatch):
+    """A plane whose pieces a view left alone keeps its gaps' depths only when the view's map
+    sees none of the points the earlier maps judged: a column seen from two sides, then its top
+    from a third (the lower planes kept: nothing of theirs seen), then straight down past its
+    unseen side onto the floor (no plane changed, but every far side's space seen empty)."""
+    import crossview.model.model as model_module
+    from conftest import spherical_sensor
+
+    column, floor = cv.box([0, 0, 50], [40, 40, 100]), cv.box([0, 0, -10], [400, 400, 20])
+    planes = cv.ParallelPlanes.from_range([0, 0, 1], 10, 90, 10)
+    sensors = [spherical_sensor([200, -200, 50], [0, 0, 50], alpha=(-12, 12), beta=(-12, 12), name="front"),
+               spherical_sensor([200, 200, 50], [0, 0, 50], alpha=(-12, 12), beta=(-12, 12), name="side"),
+               spherical_sensor([-200, -200, 90], [0, 0, 85], alpha=(-3, 3), beta=(-6, 6), name="top"),
+               spherical_sensor([-36, 0, 200], [-36, 0, 0], alpha=(-3, 3), beta=(-3, 3), up=(1, 0, 0), name="past")]
+    views = cv.Scene([("column", column), ("floor", floor)], sensors).scan()
+    verdicts = []  # what the later maps said of the kept planes' points, a call per run of maps
+    real = model_module.seen_by
+    monkeypatch.setattr(model_module, "seen_by", lambda *a: verdicts.append(real(*a)) or verdicts[-1])
+    model = cv.CrossSectionModel(planes)
+    before = None
+    for v in views:
+        verdicts.clear()
+        model.update(v)
+        depths, hidden, c = model.gap_depths()[1], model.hidden_lengths(), model.completeness
+        fresh = cv.CrossSectionModel.from_state(planes, model.state())
+        assert c == fresh.completeness and np.array_equal(hidden, fresh.hidden_lengths()), v.name
+        assert np.array_equal(depths, fresh.gap_depths()[1]), v.name
+        if v.name == "top":  # the lower planes kept, their points unseen by the new map
+            assert verdicts and not any(x.any() for x in verdicts)
+        if v.name == "past":  # kept pieces, but their far sides seen empty: worked out again
+            assert verdicts and any(x.any() for x in verdicts)
+            assert not np.array_equal(hidden, before)
+        before = hidden

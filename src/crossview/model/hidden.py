@@ -35,7 +35,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ._ray_walls import ray_walls
 
-__all__ = ["gap_depths", "gap_depths_of_planes", "hidden_lengths"]
+__all__ = ["gap_depths", "gap_depths_of_planes", "gap_depths_with_evidence", "hidden_lengths", "seen_by"]
 
 #: Samples along a far side's outward normal (its depth is resolved to a 64th of its cap).
 SAMPLES = 64
@@ -103,10 +103,23 @@ def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
     pieces, each gap's rectangle against its own plane's), where a call per plane, and per
     plane and map, cost more than the work (2,800 calls a view for the Buddha's fifteen).
     """
+    return gap_depths_with_evidence(items, free_maps, extent)[0]
+
+
+def gap_depths_with_evidence(items, free_maps, extent: float = 0.0) -> tuple[list, list]:
+    """:func:`gap_depths_of_planes`, and per item the points the maps judged: ``(xyz, tol,
+    seen)``, (M, 3) modeling-frame points, (M,) their tolerances (model units) and (M,) bool
+    whether some map saw them empty (``seen_through``).
+
+    The depths follow from the pieces, ``extent`` and these verdicts alone, and a verdict is
+    an OR over the maps: with more maps, an item whose points no further map sees keeps its
+    depths (:func:`seen_by`), and only the others need working out again.
+    """
     sizes = np.array([len(pairs) for _, _, pairs in items], np.int64)
     bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)  # each plane's gaps
+    nothing = (np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool))
     if not bounds[-1]:
-        return [(np.zeros(0, bool), np.zeros(0)) for _ in items]
+        return [(np.zeros(0, bool), np.zeros(0)) for _ in items], [nothing for _ in items]
     live = np.flatnonzero(sizes)
     every = [g for _, _, pairs in items for g in pairs]
     t = np.array([p.pts[-1] for p, _, _ in every], float)
@@ -125,8 +138,10 @@ def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
     # which gaps open into a concavity: their outer half disc seen empty (each plane's probes
     # to the modeling frame by its own plane, as a call per plane made them)
     xyz = np.concatenate([items[k][0].to_3d(probes[bounds[k]:bounds[k + 1]].reshape(-1, 2)) for k in live])
-    seen = _seen_all(xyz, np.repeat(tol, probes.shape[1]), free_maps)
+    probe_tol = np.repeat(tol, probes.shape[1])
+    seen = seen_by(xyz, probe_tol, free_maps)
     mouth = seen.reshape(len(r), -1)[:, [1, 2, 3, 5, 6, 7, 8, 9]].mean(axis=1) >= 0.5
+    judged = [(xyz, probe_tol, seen, bounds * probes.shape[1])]  # (points, tolerances, verdicts, each plane's)
     # far sides: outward, to the first sample seen empty, at most the cap
     out_depth = np.zeros(len(r))
     far = np.flatnonzero(~mouth)
@@ -136,9 +151,14 @@ def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
         cut = np.searchsorted(far, bounds)  # each plane's far sides
         xyz = np.concatenate([items[k][0].to_3d(ray[cut[k]:cut[k + 1]].reshape(-1, 2)) for k in live
                               if cut[k + 1] > cut[k]])
-        hit = _seen_all(xyz, np.repeat(tol[far], SAMPLES), free_maps).reshape(len(far), SAMPLES)
+        ray_tol = np.repeat(tol[far], SAMPLES)
+        hit = seen_by(xyz, ray_tol, free_maps)
+        judged.append((xyz, ray_tol, hit, cut * SAMPLES))
+        hit = hit.reshape(len(far), SAMPLES)
         first = np.where(hit.any(axis=1), hit.argmax(axis=1), SAMPLES)  # samples before the first seen one
         out_depth[far] = first / SAMPLES * cap[far]
+    evidence = [tuple(np.concatenate([arrays[n][at[k]:at[k + 1]] for *arrays, at in judged]) for n in range(3))
+                if sizes[k] else nothing for k in range(len(items))]
     # every gap, inward: to the first measured contour or its plane's box of pieces (a mouth's
     # concavity; and a far side's chord may cross the concavity it hides, from deep on one
     # wall to the mouth of the other, the hidden contour then lying on the material's side)
@@ -159,7 +179,7 @@ def gap_depths_of_planes(items, free_maps, extent: float = 0.0) -> list:
     inward = mouth | (in_depth > out_depth)
     depth = _once_all(t, h, np.where(inward, -1.0, 1.0)[:, None] * outward, np.where(inward, in_depth, out_depth),
                       bounds)
-    return [(mouth[a:b], depth[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
+    return [(mouth[a:b], depth[a:b]) for a, b in zip(bounds[:-1], bounds[1:])], evidence
 
 
 def _to_wall(mid, direction, reach, skip, walls, box, span=None) -> np.ndarray:
@@ -250,8 +270,9 @@ def _upper_pairs(n: int) -> tuple:
     return a, b
 
 
-def _seen_all(xyz, tol, free_maps) -> np.ndarray:
-    """(N,) bool: which points (N, 3) some view saw empty, ``tol`` (N,) model units."""
+def seen_by(xyz, tol, free_maps) -> np.ndarray:
+    """(N,) bool: which points (N, 3), modeling frame, some map of ``free_maps`` saw empty
+    (``FreeSpaceMap.seen_through`` with ``tol`` (N,), model units)."""
     seen = np.zeros(len(xyz), bool)
     for m in free_maps:
         seen |= m.seen_through(xyz, tol)

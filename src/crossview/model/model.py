@@ -18,7 +18,7 @@ from ..sections.planes import as_family
 from ._close_walk import KEPT, TO_PYTHON
 from ._kernels import polyline_length
 from .carving import FreeSpaceMap, carve, maps_from_state, maps_state
-from .hidden import gap_depths_of_planes
+from .hidden import gap_depths_with_evidence, seen_by
 from .observe import observations, range_sigma
 from .pieces import Piece, as_f64, compact_pieces, merge_view
 from .tidy import absorb_alongside_loops, absorb_redundant, close_small_gaps
@@ -514,24 +514,48 @@ class CrossSectionModel:
 
     def _planes_hidden(self, pieces_by_plane: dict, maps: int, extent: float) -> dict:
         """{plane: (mouth, depth, hidden length) per gap} for {plane: its pieces}, the first
-        ``maps`` free-space maps and the model's ``extent``; each plane's kept until any of
-        them changes, the planes worked out anew in one pass (gap_depths_of_planes)."""
-        out, todo = dict.fromkeys(pieces_by_plane), []  # (in the planes' order, worked out or not)
+        ``maps`` free-space maps and the model's ``extent``; each plane's kept while its
+        pieces and the extent stay, the planes worked out anew in one pass
+        (gap_depths_with_evidence).
+
+        A plane kept from fewer maps keeps its values when none of the later maps sees any of
+        the points the earlier ones judged (a point's verdict is an OR over the maps, and the
+        values follow from the verdicts): a view that changes a few planes leaves the others'
+        values to a test of its map on their points."""
+        out, todo, extend = dict.fromkeys(pieces_by_plane), [], []  # (in the planes' order)
         for k, pieces in pieces_by_plane.items():
             if all(p.closed for p in pieces):
                 out[k] = (np.zeros(0, bool), np.zeros(0), np.zeros(0))
                 continue
             key = ([p.pts for p in pieces], [p.closed for p in pieces], maps, extent)
             c = self._hidden.get(k)
-            if c is not None and _holds(c[0][:2], pieces) and c[0][2:] == key[2:]:
-                out[k] = c[1]
+            if c is not None and _holds(c[0][:2], pieces) and c[0][3] == extent and c[0][2] <= maps:
+                if c[0][2] == maps:
+                    out[k] = c[1]
+                else:
+                    extend.append((k, pieces, key, c))
             else:
-                todo.append((k, pieces, key, self._plane_pairs(k, pieces)))
-        depths = gap_depths_of_planes([(self.planes[k], pieces, pairs) for k, pieces, _, pairs in todo],
-                                      self._free[:maps], extent)
-        for (k, _, key, pairs), (mouth, depth) in zip(todo, depths):
+                todo.append((k, pieces, key))
+        # the kept planes' points the later maps see, each run of maps over its planes at once
+        for since in sorted({c[0][2] for *_, c in extend}):
+            group = [e for e in extend if e[3][0][2] == since]
+            xyz, tol, seen = (np.concatenate([e[3][2][n] for e in group]) for n in range(3))
+            unseen = np.flatnonzero(~seen)
+            now = np.zeros(len(seen), bool)
+            now[unseen] = seen_by(xyz[unseen], tol[unseen], self._free[since:maps])
+            at = np.cumsum([0] + [len(e[3][2][2]) for e in group])
+            for (k, pieces, key, c), a, b in zip(group, at[:-1], at[1:]):
+                if now[a:b].any():
+                    todo.append((k, pieces, key))
+                else:
+                    out[k] = c[1]
+                    self._hidden[k] = (key, c[1], c[2])
+        todo = [(k, pieces, key, self._plane_pairs(k, pieces)) for k, pieces, key in sorted(todo, key=lambda t: t[0])]
+        depths, evidence = gap_depths_with_evidence([(self.planes[k], pieces, pairs) for k, pieces, _, pairs in todo],
+                                                    self._free[:maps], extent)
+        for (k, _, key, pairs), (mouth, depth), judged in zip(todo, depths, evidence):
             out[k] = (mouth, depth, np.array([c for _, _, c in pairs], float) + 2 * depth)
-            self._hidden[k] = (key, out[k])
+            self._hidden[k] = (key, out[k], judged)
         return out
 
     def _plane_pairs(self, k: int, pieces: list) -> list:

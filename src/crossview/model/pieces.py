@@ -51,7 +51,7 @@ class Piece:
     float16 footprints and sigmas).
     """
 
-    __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail", "simplified")
+    __slots__ = ("pts", "w", "fp", "sig", "closed", "head", "tail", "simplified", "_length")
 
     def __init__(self, pts, w, fp, sig=None, closed=False, head="missing", tail="missing"):
         self.pts = np.asarray(pts)
@@ -64,6 +64,7 @@ class Piece:
         self.tail = tail  # end reason at the last point
         # its vertices were simplified and none added since (folds only move them)
         self.simplified = False
+        self._length = None  # (pts, closed, length) of the points it was measured on
 
     @property
     def nbytes(self) -> int:
@@ -82,7 +83,14 @@ class Piece:
 
     @property
     def length(self) -> float:
-        return float(polyline_length(as_f64(self.pts), self.closed))
+        """Length along the points (and the closing segment of a loop), model units."""
+        # Kept while the piece holds the same arrays: an update gives a piece it changes new
+        # ones and never writes into them, and the completeness sums every piece's length
+        # after every view, most of them unchanged.
+        c = self._length
+        if c is None or c[0] is not self.pts or c[1] != self.closed:
+            c = self._length = (self.pts, self.closed, float(polyline_length(as_f64(self.pts), self.closed)))
+        return c[2]
 
     def copy(self) -> "Piece":
         return Piece(self.pts.copy(), self.w.copy(), self.fp.copy(), self.sig.copy(), self.closed, self.head,
