@@ -10,7 +10,9 @@ Stanford Computer Graphics Laboratory), planes y = 0.010 .. 0.240 m every 2 mm:
    (target <= 1.5), from the bests and from the medians;
 2. the same for each scan's add to a model file (``ModelDatabase.add``, what ``crossview
    add`` and ``crossview model`` do: the update, the model's completeness for the view's
-   snapshot, and the write), a fresh file each round;
+   snapshot, and the write), a fresh file each round; and each scan's add to an empty file,
+   so that the growth with the number of scans reads apart from what each scan holds (the
+   same scan's add in the sequence over its add alone);
 3. the whole model from the command line, ``crossview model ... -o buddha.db`` in a fresh
    process: reading the fifteen PLY files, fusing, writing the database (target < 10 s).
 
@@ -68,8 +70,10 @@ def per_view(views, planes, rounds):
 
 def per_add(views, planes, rounds):
     """Each view's ``ModelDatabase.add`` (update, completeness, snapshot, commit): best and
-    median over the rounds, a fresh model file each round."""
+    median over the rounds, a fresh model file each round; and each view's add to an empty
+    file of its own (best of the rounds), the same scan's cost with nothing fused before it."""
     times = np.zeros((rounds, len(views)))
+    alone = np.zeros_like(times)
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(rounds):
             with ModelDatabase.create(Path(tmp) / f"r{r}.db", planes) as db:
@@ -77,7 +81,12 @@ def per_add(views, planes, rounds):
                     t = time.perf_counter()
                     db.add(v)
                     times[r, i] = time.perf_counter() - t
-    return times.min(axis=0), np.median(times, axis=0)
+            for i, v in enumerate([_as_new(v) for v in views]):
+                with ModelDatabase.create(Path(tmp) / f"r{r}-{i}.db", planes) as db:
+                    t = time.perf_counter()
+                    db.add(v)
+                    alone[r, i] = time.perf_counter() - t
+    return times.min(axis=0), np.median(times, axis=0), alone.min(axis=0)
 
 
 def whole(conf, spec):
@@ -107,12 +116,20 @@ def main():
     print(f"  last / median of the first three: {upd[-1] / float(np.median(upd[:3])):.2f} from the bests, "
           f"{med[-1] / float(np.median(med[:3])):.2f} from the medians  (target <= 1.5)")
     print(f"  all updates: {upd.sum():.2f} s; model: {model.num_points} points, {model.closed_planes} planes closed")
-    add, add_med = per_add(views, planes, args.rounds)
+    add, add_med, alone = per_add(views, planes, args.rounds)
     print("  adds to a model file (update, completeness, snapshot), best / median of the rounds (ms):")
     print("   ", " ".join(f"{1e3 * a:.0f}/{1e3 * m:.0f}" for a, m in zip(add, add_med)))
     print(f"  add: last / median of the first three: {add[-1] / float(np.median(add[:3])):.2f} from the bests, "
           f"{add_med[-1] / float(np.median(add_med[:3])):.2f} from the medians  (target <= 1.5); "
           f"all adds {add.sum():.2f} s")
+    # The scans differ (the last two see more of the figure than the first three), so the
+    # same scan's add onto the fourteen before it against onto an empty file is the growth
+    # with the number of scans alone.
+    grow = add / alone
+    print("  the same scan's add onto the scans before it over its add to an empty file (bests):")
+    print("   ", " ".join(f"{g:.2f}" for g in grow))
+    print(f"  last scan {grow[-1]:.2f}, largest {grow.max():.2f} (scan {int(grow.argmax()) + 1}), "
+          f"all {add.sum() / alone.sum():.2f}  (target <= 1.5)")
     print(f"  crossview model (fresh process: read, fuse, write the database): {whole(conf, spec):.2f} s  (target < 10 s)")
 
 
