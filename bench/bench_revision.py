@@ -12,7 +12,8 @@ Steps: the extraction of one 1024 x 1024 seed view on 120 and 300 planes; the th
 views' updates (1024 x 1024, 120 planes); the fusion alone (sections given) of the seed's three
 640 x 480 pinhole views (issue 21's); the fifteen Buddha scans' updates, and the model's
 completeness after each of them (what every ``crossview add`` works out for its snapshot;
-the updates outside the clock), where ``../shared/data`` is present.
+the updates outside the clock), and their adds to a model file (update, completeness and
+write, what ``crossview add`` does), where ``../shared/data`` is present.
 
     python3 bench/bench_revision.py e915c58 [--rounds 30]
 """
@@ -168,6 +169,30 @@ def main():
             worst = max(abs(a - b) for a, b in zip(found["now"], found["then"]))
             print(f"  Buddha completeness: now {found['now'][-1]!r}, then {found['then'][-1]!r}; "
                   f"largest difference over the views {worst:.1e}")
+            # what `crossview add` does per scan: the update, the completeness and the write
+            # (each scan on a device of its own, as a file read afresh gives it)
+            stores = {k: importlib.import_module(m.__name__ + ".database").ModelDatabase for k, m in sides.items()}
+            grid = {k: m.GridDevice for k, m in sides.items()}
+            adds = {k: [] for k in sides}
+
+            def add_all(k, where):
+                path = Path(where) / f"{k}.db"
+                path.unlink(missing_ok=True)
+                fresh = [type(v)(v.ranges, grid[k](v.device.directions()), v.pose, v.units, v.name, v.noise,
+                                 v.max_range) for v in scans[k]]
+                with stores[k].create(path, fam[k]) as db:
+                    t0 = time.perf_counter()
+                    for v in fresh:
+                        db.add(v)
+                    adds[k].append(time.perf_counter() - t0)
+                    return db.info()
+
+            infos = {}
+            for r in range(max(5, args.rounds // 2)):
+                for k in list(sides) if r % 2 else list(sides)[::-1]:
+                    infos[k] = add_all(k, tmp)
+            report("Buddha, 15 adds to a model file", adds["now"][1:], adds["then"][1:])
+            print(f"  Buddha database: now {infos['now']['completeness']!r}, then {infos['then']['completeness']!r}")
 
 
 if __name__ == "__main__":
