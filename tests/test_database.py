@@ -436,3 +436,44 @@ def test_a_model_file_is_compact_and_stands_alone(tmp_path, capsys):
     sections = cv.extract_sections(view, db.planes)
     assert np.array_equal(d["offsets"], sections.table.offsets)
     assert np.abs(d["points"] - sections.table.points).max() < 1e-5  # (float32 plane coordinates, mm)
+
+
+def _rows(path):
+    """Every stored byte of a model file but the times of addition."""
+    with sqlite3.connect(path) as conn:
+        return [conn.execute(f"SELECT * FROM {t} ORDER BY seq").fetchall() for t in ("sections", "freespace", "snapshots")] \
+            + [conn.execute("SELECT seq, name, hash, device, pose, ranges FROM views ORDER BY seq").fetchall()]
+
+
+def test_the_helper_thread_writes_what_the_calling_thread_would(views, tmp_path, monkeypatch):
+    """An add compresses its arrays on a helper thread while it fuses; run inline
+    (CROSSVIEW_THREADS=1) the file holds the same bytes."""
+    from crossview import _workers
+
+    with ModelDatabase.create(tmp_path / "threads.db", PLANES) as db:
+        for v in views:
+            db.add(v)
+    monkeypatch.setenv("CROSSVIEW_THREADS", "1")
+    _workers.worker.cache_clear()
+    try:
+        assert isinstance(_workers.worker("store"), _workers._Inline)
+        with ModelDatabase.create(tmp_path / "inline.db", PLANES) as db:
+            for v in views:
+                db.add(v)
+    finally:
+        monkeypatch.delenv("CROSSVIEW_THREADS")
+        _workers.worker.cache_clear()
+    assert _rows(tmp_path / "threads.db") == _rows(tmp_path / "inline.db")
+
+
+def test_a_view_already_in_the_file_is_skipped_without_its_record(views, tmp_path, monkeypatch):
+    import crossview.database.store as store
+
+    made = []
+    real = store.view_record
+    monkeypatch.setattr(store, "view_record", lambda *a, **k: made.append(a[0].name) or real(*a, **k))
+    with ModelDatabase.create(tmp_path / "again.db", PLANES) as db:
+        db.add(views[0])
+        again = db.add(views[0])
+        assert again.skipped and db.view_count == 1
+    assert made == [views[0].name]  # (its ranges compressed once, for the add that wrote them)

@@ -358,9 +358,10 @@ class ModelDatabase:
             raise InputError("add: a view kept by reference needs its source file")
         key = CrossSectionModel.view_hash(view)
         # The view's own record (its ranges and beam grid compressed: a real scan's 60 ms,
-        # whatever the model holds) is made on a helper thread while this one fuses: zlib
-        # releases the GIL.
-        record = worker("store").submit(view_record, view, key, None, source, store)
+        # whatever the model holds) is made on a helper thread while this one fuses (zlib
+        # releases the GIL); not for a view the file holds already, which is skipped.
+        known = self._conn.execute("SELECT 1 FROM views WHERE hash = ?", (key,)).fetchone() is not None
+        record = None if known else worker("store").submit(view_record, view, key, None, source, store)
         fused = self._fused
         self._fused = None  # until this add commits
         # The write lock first: another process's add waits here until this one commits, and
@@ -370,6 +371,8 @@ class ModelDatabase:
             last = int(conn.execute("SELECT COALESCE(MAX(seq), 0) FROM views").fetchone()[0])
             model = fused[1] if fused is not None and fused[0] == last else self.model()
             if conn.execute("SELECT 1 FROM views WHERE hash = ?", (key,)).fetchone() is not None:
+                if record is not None:  # (another process added it meanwhile)
+                    record.cancel()
                 self._fused = fused
                 from ..model import UpdateSummary
 
@@ -379,7 +382,8 @@ class ModelDatabase:
             summary = model.update(view, sections)
             new_maps = list(model.free_space[maps_before:])
             seq = last + 1
-            _insert_view(conn, seq, record.result(), _sections_arrays(sections),
+            rec = record.result() if record is not None else view_record(view, key, None, source, store)
+            _insert_view(conn, seq, rec, _sections_arrays(sections),
                          maps_state(new_maps) if new_maps else None, model)
             if not self.units:
                 conn.execute("UPDATE meta SET value = ? WHERE key = 'units'", (view.units,))
