@@ -21,6 +21,7 @@ Merging a new observation (a curve from one view) into a plane:
 from __future__ import annotations
 
 import itertools
+import weakref
 
 import numpy as np
 from numba import njit
@@ -64,7 +65,7 @@ class Piece:
         self.tail = tail  # end reason at the last point
         # its vertices were simplified and none added since (folds only move them)
         self.simplified = False
-        self._length = None  # (pts, closed, length) of the points it was measured on
+        self._length = None  # (weak reference to pts, closed, length) of the points it was measured on
 
     @property
     def nbytes(self) -> int:
@@ -86,10 +87,12 @@ class Piece:
         """Length along the points (and the closing segment of a loop), model units."""
         # Kept while the piece holds the same arrays: an update gives a piece it changes new
         # ones and never writes into them, and the completeness sums every piece's length
-        # after every view, most of them unchanged.
+        # after every view, most of them unchanged. (A weak reference: the points a piece
+        # held before, often a view of a whole merge's arena, are not kept alive by it.)
         c = self._length
-        if c is None or c[0] is not self.pts or c[1] != self.closed:
-            c = self._length = (self.pts, self.closed, float(polyline_length(as_f64(self.pts), self.closed)))
+        if c is None or c[0]() is not self.pts or c[1] != self.closed:
+            c = self._length = (weakref.ref(self.pts), self.closed,
+                                float(polyline_length(as_f64(self.pts), self.closed)))
         return c[2]
 
     def copy(self) -> "Piece":
