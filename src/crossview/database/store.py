@@ -360,8 +360,7 @@ class ModelDatabase:
         # The view's own record (its ranges and beam grid compressed: a real scan's 60 ms,
         # whatever the model holds) is made on a helper thread while this one fuses (zlib
         # releases the GIL); not for a view the file holds already, which is skipped.
-        known = self._conn.execute("SELECT 1 FROM views WHERE hash = ?", (key,)).fetchone() is not None
-        record = None if known else worker("store").submit(view_record, view, key, None, source, store)
+        record = None if self.has_view(key) else worker("store").submit(view_record, view, key, None, source, store)
         fused = self._fused
         self._fused = None  # until this add commits
         # The write lock first: another process's add waits here until this one commits, and
@@ -370,7 +369,7 @@ class ModelDatabase:
         with self._adding(view.name) as conn:
             last = int(conn.execute("SELECT COALESCE(MAX(seq), 0) FROM views").fetchone()[0])
             model = fused[1] if fused is not None and fused[0] == last else self.model()
-            if conn.execute("SELECT 1 FROM views WHERE hash = ?", (key,)).fetchone() is not None:
+            if self.has_view(key):
                 if record is not None:  # (another process added it meanwhile)
                     record.cancel()
                 self._fused = fused

@@ -164,7 +164,8 @@ class CrossSectionModel:
         # plane -> (its pieces' arrays, closed flags, _pair_index of them, which open ones may
         # close on themselves): gaps and completeness pair the same ends (an add asks for both)
         self._paired: dict[int, tuple] = {}
-        # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden))
+        # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden),
+        # (points the maps judged, their tolerances, verdicts): hidden.gap_depths_with_evidence)
         self._hidden: dict[int, tuple] = {}
         self._sides: dict[int, tuple] = {}  # plane -> (its pieces, the larger side of their box)
         self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
@@ -533,23 +534,23 @@ class CrossSectionModel:
                 if c[0][2] == maps:
                     out[k] = c[1]
                 else:
-                    extend.append((k, pieces, key, c))
+                    extend.append((k, pieces, key, c[0][2], c[1], c[2]))  # (.., maps counted, values, judged)
             else:
                 todo.append((k, pieces, key))
         # the kept planes' points the later maps see, each run of maps over its planes at once
-        for since in sorted({c[0][2] for *_, c in extend}):
-            group = [e for e in extend if e[3][0][2] == since]
-            xyz, tol, seen = (np.concatenate([e[3][2][n] for e in group]) for n in range(3))
+        for since in sorted({e[3] for e in extend}):
+            group = [e for e in extend if e[3] == since]
+            xyz, tol, seen = (np.concatenate([judged[n] for *_, judged in group]) for n in range(3))
             unseen = np.flatnonzero(~seen)
             now = np.zeros(len(seen), bool)
             now[unseen] = seen_by(xyz[unseen], tol[unseen], self._free[since:maps])
-            at = np.cumsum([0] + [len(e[3][2][2]) for e in group])
-            for (k, pieces, key, c), a, b in zip(group, at[:-1], at[1:]):
+            at = np.cumsum([0] + [len(judged[2]) for *_, judged in group])
+            for (k, pieces, key, _, values, judged), a, b in zip(group, at[:-1], at[1:]):
                 if now[a:b].any():
                     todo.append((k, pieces, key))
                 else:
-                    out[k] = c[1]
-                    self._hidden[k] = (key, c[1], c[2])
+                    out[k] = values
+                    self._hidden[k] = (key, values, judged)
         todo = [(k, pieces, key, self._plane_pairs(k, pieces)) for k, pieces, key in sorted(todo, key=lambda t: t[0])]
         depths, evidence = gap_depths_with_evidence([(self.planes[k], pieces, pairs) for k, pieces, _, pairs in todo],
                                                     self._free[:maps], extent)
