@@ -50,6 +50,29 @@ def test_map_is_the_same_under_a_rigid_motion(sphere_view):
     assert np.mean(here == there) > 0.999  # (a point on a bin edge may fall either way)
 
 
+def test_marking_seen_points_is_an_or_over_the_maps(sphere_view):
+    from crossview.errors import InputError
+
+    a = FreeSpaceMap.from_view(sphere_view)
+    M = cv.Pose(cv.rotation_matrix({"axis": [0, 0, 1], "angle": 90.0}), [0.0, 0.0, 0.0])
+    b = FreeSpaceMap.from_view(cv.RangeImage(sphere_view.ranges, sphere_view.device, M.compose(sphere_view.pose)))
+    pts = np.random.default_rng(4).uniform(-60, 60, (4000, 3))
+    tol = np.random.default_rng(5).uniform(0.1, 2.0, len(pts))
+    one, two = a.seen_through(pts, tol), b.seen_through(pts, tol)
+    assert one.any() and two.any() and (one != two).any()
+    seen = np.zeros(len(pts), bool)
+    assert a.mark_seen(pts, tol, seen) is seen and np.array_equal(seen, one)
+    b.mark_seen(pts, tol, seen)
+    assert np.array_equal(seen, one | two)
+    marked = np.zeros(len(pts), bool)
+    marked[::7] = True  # (marked before: stays marked, whatever the map holds)
+    assert np.array_equal(a.mark_seen(pts, tol, marked), one | (np.arange(len(pts)) % 7 == 0))
+    with pytest.raises(InputError, match="mark_seen: seen must"):
+        a.mark_seen(pts, tol, np.zeros(len(pts), np.int8))
+    with pytest.raises(InputError, match="mark_seen: seen must"):
+        a.mark_seen(pts, tol, np.zeros(len(pts) - 1, bool))
+
+
 def test_map_state_round_trip(sphere_view):
     maps = [FreeSpaceMap.from_view(sphere_view)] * 2
     back = maps_from_state(maps_state(maps))

@@ -210,6 +210,88 @@ def test_overlapping_unseen_space_is_counted_once_by_its_deepest_gap(n):
     assert (got[deep] == 0).sum() > 0 and (got[deep] > 0).sum() > 1  # (groups of several, and several groups)
 
 
+def _rectangles(rng, n, grid):
+    """Gap rectangles as _once_all makes them (tail, head, head + depth normal, tail + depth
+    normal); on a grid, many share an edge's line or a corner, or only touch."""
+    t, h = rng.uniform(0, 10, (n, 2)), rng.uniform(0, 10, (n, 2))
+    depth = rng.uniform(0.1, 3, n)
+    if grid:
+        t, h, depth = np.round(t), np.round(h), np.round(depth) + 1
+        h[1::3] = t[0:-1:3][: len(h[1::3])]  # (a gap's head where another's tail is)
+        h[t == h] += 1
+    d = h - t
+    normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.hypot(d[:, 0], d[:, 1])[:, None]
+    normal *= rng.choice([-1.0, 1.0], n)[:, None]
+    return np.stack([t, h, h + depth[:, None] * normal, t + depth[:, None] * normal], axis=1)
+
+
+def test_the_rectangles_overlap_kernel_decides_only_what_floating_point_can():
+    from crossview.model._quad_overlap import APART, OVERLAP, UNDECIDED, quad_overlaps
+
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    quads = np.array([square, square + [1, 0], square + [0.5, 0.25], square + [3, 3], square + [1, 1],
+                      square[::-1] + [0.9, 0.9], [[0, 0], [1, 0], [1, 0], [0, 0]]])
+    pairs = np.array([[0, 1], [0, 2], [0, 3], [0, 4], [0, 5], [0, 6], [2, 1]], np.int64)
+    got = quad_overlaps(quads, pairs[:, 0].copy(), pairs[:, 1].copy())
+    # a shared edge and a shared corner are left to GEOS, as is a quadrilateral of no area; a
+    # clockwise one is tested as well as a counter-clockwise one
+    assert got.tolist() == [UNDECIDED, OVERLAP, APART, UNDECIDED, OVERLAP, UNDECIDED, OVERLAP]
+    rng = np.random.default_rng(5)
+    decided = 0
+    for grid in (False, True):
+        corners = _rectangles(rng, 200, grid)
+        a, b = np.triu_indices(len(corners), 1)
+        got = quad_overlaps(corners, a, b)
+        rects = shapely.polygons(corners)
+        geos = shapely.intersects(rects[a], rects[b]) & ~shapely.touches(rects[a], rects[b])
+        sure = got != UNDECIDED
+        assert np.array_equal(got[sure] == OVERLAP, geos[sure])
+        assert (got == UNDECIDED).any() == grid  # (only the grid's touching pairs are left to GEOS)
+        decided += int(sure.sum())
+    assert decided > 30000
+
+
+def test_touching_rectangles_keep_their_depths():
+    from crossview.model import hidden
+
+    rng = np.random.default_rng(6)
+    corners = _rectangles(rng, 120, grid=True)
+    t, h = corners[:, 0], corners[:, 1]
+    depth = np.hypot(*(corners[:, 3] - t).T)
+    normal = (corners[:, 3] - t) / depth[:, None]
+    got = hidden._once(t, h, normal, depth)
+    rects = shapely.polygons(corners)
+    group = list(range(len(t)))
+
+    def root(i):
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for i in range(len(t)):
+        for j in range(i + 1, len(t)):
+            if shapely.intersection(rects[i], rects[j]).area > 1e-12:
+                group[root(i)] = root(j)
+    want = depth.copy()
+    roots = np.array([root(i) for i in range(len(t))])
+    for r in set(roots.tolist()):
+        members = np.flatnonzero(roots == r)
+        want[members[members != members[np.argmax(depth[members])]]] = 0.0
+    assert np.array_equal(got, want)
+    # a row of gaps side by side, each rectangle sharing an edge with the next: all keep their
+    # depths (they only touch); one more across two of them shares area with both
+    n = 8
+    t = np.column_stack([np.arange(n + 1.0), np.zeros(n + 1)])
+    t[n] = [2.5, 0.0]
+    h = t + [1.0, 0.0]
+    normal = np.tile([0.0, 1.0], (n + 1, 1))
+    depth = 1.0 + np.arange(n + 1) % 3
+    got = hidden._once(t[:n], h[:n], normal[:n], depth[:n])
+    assert np.array_equal(got, depth[:n])
+    got = hidden._once(t, h, normal, depth)
+    assert got.tolist() == [1, 2, 3, 0, 2, 3, 1, 2, 0]  # (2, 3 and the last: 2 the first of the deepest)
+
+
 def test_values_kept_from_fewer_maps_are_those_worked_out_afresh(monkeypatch):
     """A plane whose pieces a view left alone keeps its gaps' depths only when the view's map
     sees none of the points the earlier maps judged: a column seen from two sides, then its top

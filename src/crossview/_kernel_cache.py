@@ -16,9 +16,9 @@ from pathlib import Path
 
 #: The modules that hold numba kernels (tests/test_first_run.py checks the list is whole).
 KERNEL_MODULES = ("display/horizon.py", "model/_absorb_screen.py", "model/_close_walk.py", "model/_kernels.py",
-                  "model/_merge_walk.py", "model/_ray_walls.py", "model/carving.py", "model/pieces.py",
-                  "planning/occlusion.py", "rangeimage/readers/ply.py", "rbuffer/_kernels.py", "rbuffer/_stripe.py",
-                  "sections/_pixels.py", "sensors/_cones.py", "sections/_tracing.py")
+                  "model/_merge_walk.py", "model/_quad_overlap.py", "model/_ray_walls.py", "model/carving.py",
+                  "model/pieces.py", "planning/occlusion.py", "rangeimage/readers/ply.py", "rbuffer/_kernels.py",
+                  "rbuffer/_stripe.py", "sections/_pixels.py", "sensors/_cones.py", "sections/_tracing.py")
 STAMP = "crossview-kernels.sha256"
 
 

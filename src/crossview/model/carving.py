@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from ..errors import InputError
 from ..rangeimage import RangeImage
 from .pieces import Piece
 
@@ -103,8 +104,19 @@ class FreeSpaceMap:
         front of the surface this view saw along their beam: (N,) bool, False where it holds no
         evidence."""
         pts = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
+        return self.mark_seen(pts, tolerance, np.zeros(len(pts), bool))
+
+    def mark_seen(self, points: np.ndarray, tolerance, seen: np.ndarray) -> np.ndarray:
+        """:meth:`seen_through` ORed into ``seen`` (N,) bool, in place (C-contiguous; returned):
+        the points already marked are not looked at, so an OR over the views' maps, the
+        carving's and the completeness', costs less with each map that saw a point."""
+        pts = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
         tol = np.ascontiguousarray(np.broadcast_to(np.asarray(tolerance, np.float64), (len(pts),)))
-        return _seen_through(pts, tol, self.origin, self.axes, self.lo, self.step, self.r0, self.scale, self.q)
+        if seen.shape != (len(pts),) or seen.dtype != np.bool_ or not seen.flags.c_contiguous:
+            raise InputError(f"mark_seen: seen must be a C-contiguous ({len(pts)},) bool array, got "
+                             f"{seen.dtype} {seen.shape}")
+        _seen_through(pts, tol, self.origin, self.axes, self.lo, self.step, self.r0, self.scale, self.q, seen)
+        return seen
 
 
 def maps_state(maps: list) -> dict:
@@ -198,10 +210,13 @@ def _bin_nearest(ranges, index, size):
 
 
 @njit(cache=True, nogil=True)
-def _seen_through(pts, tol, origin, axes, lo, step, r0, scale, q):
+def _seen_through(pts, tol, origin, axes, lo, step, r0, scale, q, seen):
+    """ORs into ``seen`` which points this map saw empty; points already seen are skipped (an
+    OR over many maps then costs a flag's read for each point an earlier map saw)."""
     nu, nv = q.shape
-    out = np.zeros(pts.shape[0], np.bool_)
     for i in range(pts.shape[0]):
+        if seen[i]:
+            continue
         dx = pts[i, 0] - origin[0]
         dy = pts[i, 1] - origin[1]
         dz = pts[i, 2] - origin[2]
@@ -218,8 +233,7 @@ def _seen_through(pts, tol, origin, axes, lo, step, r0, scale, q):
         b = q[np.int64(u), np.int64(v)]
         if b == 65535:
             continue
-        out[i] = r < r0 + b * scale - tol[i]
-    return out
+        seen[i] = r < r0 + b * scale - tol[i]
 
 
 def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
@@ -250,9 +264,9 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
     seen = np.zeros(len(pts), bool)
     if changed is None or len(maps) == 1:
         for fmap in maps:
-            seen |= fmap.seen_through(pts, tol)
+            fmap.mark_seen(pts, tol, seen)
     else:
-        seen |= maps[-1].seen_through(pts, tol)
+        maps[-1].mark_seen(pts, tol, seen)
         fresh = np.repeat(np.fromiter((bool(changed(k, p)) for k, _, p in opened), bool, len(opened)), sizes)
         if fresh.any():
             # (the changed points picked out once, not once per map: with fifteen views the
@@ -260,7 +274,7 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
             pf, tf = pts[fresh], tol[fresh]
             seen_f = np.zeros(len(pf), bool)
             for fmap in maps[:-1]:
-                seen_f |= fmap.seen_through(pf, tf)
+                fmap.mark_seen(pf, tf, seen_f)
             seen[fresh] |= seen_f
     cut_mask = _long_runs_all(seen, offsets, CARVE_RUN)
     cuts = {}

@@ -33,6 +33,7 @@ import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ._quad_overlap import OVERLAP, UNDECIDED, quad_overlaps
 from ._ray_walls import ray_walls
 
 __all__ = ["gap_depths", "gap_depths_of_planes", "gap_depths_with_evidence", "hidden_lengths", "seen_by"]
@@ -244,12 +245,19 @@ def _once_all(t, h, normal, depth, bounds) -> np.ndarray:
     lo, hi = corners.min(axis=1), corners.max(axis=1)
     meet = np.all(lo[a] <= hi[b], axis=1) & np.all(lo[b] <= hi[a], axis=1)
     a, b = a[meet], b[meet]
-    rects = shapely.polygons(corners)
-    # An area of overlap is an intersection of the interiors: GEOS's exact predicates, not an
-    # overlay per pair (the Buddha's fifteen views: 15 thousand overlays, a tenth of the
-    # completeness' time). A pair that only touches shares no area.
-    shapely.prepare(rects)
-    overlap = shapely.intersects(rects[a], rects[b]) & ~shapely.touches(rects[a], rects[b])
+    # An area of overlap is an intersection of the interiors. A separating-axis test with
+    # certified signs decides most pairs (GEOS's prepared predicates over every pair were a
+    # fifth of a real scan's completeness); the pairs it cannot certify, rectangles that touch
+    # or nearly, go to GEOS's exact predicates (a pair that only touches shares no area).
+    verdict = quad_overlaps(np.ascontiguousarray(corners, np.float64), a.astype(np.int64), b.astype(np.int64))
+    overlap = verdict == OVERLAP
+    ask = np.flatnonzero(verdict == UNDECIDED)
+    if len(ask):
+        used = np.unique(np.concatenate([a[ask], b[ask]]))
+        rects = shapely.polygons(corners[used])
+        shapely.prepare(rects)
+        ra, rb = rects[np.searchsorted(used, a[ask])], rects[np.searchsorted(used, b[ask])]
+        overlap[ask] = shapely.intersects(ra, rb) & ~shapely.touches(ra, rb)
     n = len(deep)
     graph = coo_matrix((np.ones(int(overlap.sum()), np.int8), (a[overlap], b[overlap])), shape=(n, n))
     _, group = connected_components(graph, directed=False)
@@ -275,5 +283,5 @@ def seen_by(xyz, tol, free_maps) -> np.ndarray:
     (``FreeSpaceMap.seen_through`` with ``tol`` (N,), model units)."""
     seen = np.zeros(len(xyz), bool)
     for m in free_maps:
-        seen |= m.seen_through(xyz, tol)
+        m.mark_seen(xyz, tol, seen)
     return seen

@@ -64,7 +64,7 @@ def unseen_region(model, plane: int, bounds, cell: float, tolerance: float | Non
     pts = model.planes[plane].to_3d(np.column_stack([U.ravel(), V.ravel()]))
     seen = np.zeros(len(pts), bool)
     for m in model.free_space:
-        seen |= m.seen_through(pts, tol)
+        m.mark_seen(pts, tol, seen)
     unseen = ~seen.reshape(U.shape)
     return _cells_region(unseen, b[0], cell)
 
