@@ -173,6 +173,29 @@ def test_the_depth_rays_on_exact_geometry_stop_where_geos_says():
     assert got[:8].tolist() == [2.0, 2.0, 1.0, 1.0, 10.0, 0.5, pytest.approx(np.sqrt(2)), 10.0]
 
 
+def _deepest_of_groups(depth, deep, rects, min_area):
+    """The rule, worked out by overlays: the rectangles ``rects`` of gaps ``deep`` overlapping
+    by more than ``min_area``, chained, form a group; its deepest gap (the first among equals)
+    keeps its depth, the others count nothing."""
+    group = list(range(len(deep)))
+
+    def root(i):
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for i in range(len(deep)):
+        for j in range(i + 1, len(deep)):
+            if shapely.intersection(rects[i], rects[j]).area > min_area:
+                group[root(i)] = root(j)
+    want = depth.copy()
+    roots = np.array([root(i) for i in range(len(deep))])
+    for r in set(roots.tolist()):
+        members = deep[roots == r]
+        want[members[members != members[np.argmax(depth[members])]]] = 0.0
+    return want
+
+
 @pytest.mark.parametrize("n", [12, 60, 300])  # (300: beyond the array screen, the tree's branch)
 def test_overlapping_unseen_space_is_counted_once_by_its_deepest_gap(n):
     from crossview.model import hidden
@@ -185,28 +208,10 @@ def test_overlapping_unseen_space_is_counted_once_by_its_deepest_gap(n):
     depth = np.where(rng.random(n) < 0.15, 0.0, rng.uniform(0, 6, n))
     depth[rng.integers(0, n, 3)] = 4.0  # (ties)
     got = hidden._once(t, h, normal, depth)
-    # the rule: rectangles overlapping by some area, chained, form a group; its deepest gap (the
-    # first among equals) keeps its depth, the others count nothing
     deep = np.flatnonzero(depth > 0)
     rects = shapely.polygons(np.stack([t[deep], h[deep], h[deep] + depth[deep, None] * normal[deep],
                                        t[deep] + depth[deep, None] * normal[deep]], axis=1))
-    group = list(range(len(deep)))
-
-    def root(i):
-        while group[i] != i:
-            i = group[i]
-        return i
-
-    for i in range(len(deep)):
-        for j in range(i + 1, len(deep)):
-            if shapely.intersection(rects[i], rects[j]).area > 0:
-                group[root(i)] = root(j)
-    want = depth.copy()
-    roots = np.array([root(i) for i in range(len(deep))])
-    for r in set(roots.tolist()):
-        members = deep[roots == r]
-        want[members[members != members[np.argmax(depth[members])]]] = 0.0
-    assert np.array_equal(got, want)
+    assert np.array_equal(got, _deepest_of_groups(depth, deep, rects, 0.0))
     assert (got[deep] == 0).sum() > 0 and (got[deep] > 0).sum() > 1  # (groups of several, and several groups)
 
 
@@ -260,24 +265,9 @@ def test_touching_rectangles_keep_their_depths():
     depth = np.hypot(*(corners[:, 3] - t).T)
     normal = (corners[:, 3] - t) / depth[:, None]
     got = hidden._once(t, h, normal, depth)
-    rects = shapely.polygons(corners)
-    group = list(range(len(t)))
-
-    def root(i):
-        while group[i] != i:
-            i = group[i]
-        return i
-
-    for i in range(len(t)):
-        for j in range(i + 1, len(t)):
-            if shapely.intersection(rects[i], rects[j]).area > 1e-12:
-                group[root(i)] = root(j)
-    want = depth.copy()
-    roots = np.array([root(i) for i in range(len(t))])
-    for r in set(roots.tolist()):
-        members = np.flatnonzero(roots == r)
-        want[members[members != members[np.argmax(depth[members])]]] = 0.0
-    assert np.array_equal(got, want)
+    # (the overlay of two rectangles that only touch at a rotated edge may leave a sliver of
+    # rounding: an area above 1e-12 is taken as shared)
+    assert np.array_equal(got, _deepest_of_groups(depth, np.arange(len(t)), shapely.polygons(corners), 1e-12))
     # a row of gaps side by side, each rectangle sharing an edge with the next: all keep their
     # depths (they only touch); one more across two of them shares area with both
     n = 8
