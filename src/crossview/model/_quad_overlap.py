@@ -3,8 +3,8 @@ point can decide it.
 
 What :func:`crossview.model.hidden._once_all` asked of GEOS for each pair of gap rectangles
 whose boxes meet (``intersects and not touches``: an area in common), as a separating-axis
-test with certified orientation signs: GEOS's prepared predicates took 7 ms a real scan's
-completeness for some twenty thousand pairs. A pair the test cannot certify (a vertex on,
+test with certified orientation signs: GEOS's prepared predicates took 7 ms of a real scan's
+completeness for some fifteen hundred pairs (the Buddha's last views). A pair the test cannot certify (a vertex on,
 or within rounding of, the other's edge line: rectangles that touch, or share an edge's
 line) is left to GEOS, so the answers are GEOS's own.
 """
