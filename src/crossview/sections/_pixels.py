@@ -406,6 +406,29 @@ def tiles_near(centres, radii, gcentres, gradii, group, n, d, slack, mask):
     return count
 
 
+@njit(cache=True, inline="always")
+def _median7(x0, x1, x2, x3, x4, x5, x6):
+    """The middle of seven finite values: a sorting network's (Knuth, TAOCP 5.3.4: 16
+    comparators, depth 6; checked on every 0-1 input), written out on scalars."""
+    x0, x6 = min(x0, x6), max(x0, x6)
+    x2, x3 = min(x2, x3), max(x2, x3)
+    x4, x5 = min(x4, x5), max(x4, x5)
+    x0, x2 = min(x0, x2), max(x0, x2)
+    x1, x4 = min(x1, x4), max(x1, x4)
+    x3, x6 = min(x3, x6), max(x3, x6)
+    x0, x1 = min(x0, x1), max(x0, x1)
+    x2, x5 = min(x2, x5), max(x2, x5)
+    x3, x4 = min(x3, x4), max(x3, x4)
+    x1, x2 = min(x1, x2), max(x1, x2)
+    x4, x6 = min(x4, x6), max(x4, x6)
+    x2, x3 = min(x2, x3), max(x2, x3)
+    x4, x5 = min(x4, x5), max(x4, x5)
+    x1, x2 = min(x1, x2), max(x1, x2)
+    x3, x4 = min(x3, x4), max(x3, x4)
+    x5, x6 = min(x5, x6), max(x5, x6)
+    return x3
+
+
 @njit(cache=True, nogil=True)
 def median_along(a, half, axis):
     """Median of the finite values of ``a`` (H, W) float32 within ``half`` pixels along ``axis``
@@ -415,6 +438,19 @@ def median_along(a, half, axis):
     buf = np.empty(2 * half + 1, np.float32)
     for i in range(H):
         for j in range(W):
+            if half == 3 and (3 <= (i if axis == 0 else j) < (H if axis == 0 else W) - 3):
+                # (a whole window of seven, the usual case: its values through the network when
+                # all are finite; the same middle value as the insertion sort below gives)
+                if axis == 0:
+                    v0, v1, v2, v3 = a[i - 3, j], a[i - 2, j], a[i - 1, j], a[i, j]
+                    v4, v5, v6 = a[i + 1, j], a[i + 2, j], a[i + 3, j]
+                else:
+                    v0, v1, v2, v3 = a[i, j - 3], a[i, j - 2], a[i, j - 1], a[i, j]
+                    v4, v5, v6 = a[i, j + 1], a[i, j + 2], a[i, j + 3]
+                if (v0 == v0 and v1 == v1 and v2 == v2 and v3 == v3 and v4 == v4 and v5 == v5
+                        and v6 == v6):
+                    out[i, j] = _median7(v0, v1, v2, v3, v4, v5, v6)
+                    continue
             m = 0
             for d in range(-half, half + 1):
                 ii = i + d if axis == 0 else i
