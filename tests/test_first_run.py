@@ -1,6 +1,7 @@
 """The first run's warm-up: the recorded kernel signatures are the ones a run calls."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -26,6 +27,12 @@ print(json.dumps(called_signatures()))
 def test_the_seed_calls_no_kernel_signature_the_warm_up_lacks():
     """(In a process of its own: this session's other tests call kernels other ways.) A kernel
     called with a type the record lacks would be compiled again at its first call, silently."""
+    # The cache warmed first, in a process of its own, as a command's first run warms it: on a
+    # cold cache a kernel compiled inside another's compilation shows the signature it was
+    # called with there (overshoot_kernel inside finish_view), which Python never calls, and
+    # the test failed when it happened to run first.
+    subprocess.run([sys.executable, "-c", "from crossview.cli._warmup import ensure; ensure(quiet=True)"],
+                   check=True, cwd=ROOT, env={**os.environ, "CROSSVIEW_WARMUP": "1"})
     used = json.loads(subprocess.run([sys.executable, "-c", SEED_RUN], check=True, capture_output=True,
                                      text=True, cwd=ROOT).stdout)
     # (on a cold cache the kernels that others call show their own signatures too; the record
