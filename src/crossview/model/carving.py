@@ -271,11 +271,11 @@ def carve(pieces: list, planes, maps: list, changed=None) -> tuple[dict, int]:
         if fresh.any():
             # (the changed points picked out once, not once per map: with fifteen views the
             # copies and the masked writes were most of the carving's time)
-            pf, tf = pts[fresh], tol[fresh]
-            seen_f = np.zeros(len(pf), bool)
+            # (starting from the last map's verdicts, so the older maps skip what it saw)
+            pf, tf, seen_f = pts[fresh], tol[fresh], seen[fresh]
             for fmap in maps[:-1]:
                 fmap.mark_seen(pf, tf, seen_f)
-            seen[fresh] |= seen_f
+            seen[fresh] = seen_f
     cut_mask = _long_runs_all(seen, offsets, CARVE_RUN)
     cuts = {}
     for j in np.flatnonzero(np.add.reduceat(cut_mask, offsets[:-1]) if len(cut_mask) else []):
