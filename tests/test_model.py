@@ -515,3 +515,26 @@ def test_an_updates_gaps_closed_is_the_drop_in_the_models_gaps(seed_scene):
             drops.append(before - after)
             before = after
     assert max(drops) > 100 and min(drops) < 0  # (gaps both opened and closed)
+
+
+def test_a_pickled_model_fuses_on_as_the_model_it_was_copied_from(seed_scene):
+    """A model travels between processes as its arrays (Dask moves a block's model to another
+    worker when it rebalances; a piece's cached length once held a weak reference, and the
+    move failed and hung the run): the copy holds the same state and fuses the next view to
+    the same model."""
+    import pickle
+
+    views = seed_scene.scan()
+    model = cv.CrossSectionModel(cv.parse_planes("z:0.25:59.75:0.5"))
+    for v in views[:2]:
+        model.update(v)
+    assert model.completeness > 0  # (every piece's length measured and cached)
+    copy = pickle.loads(pickle.dumps(model))
+    a, b = model.state(), copy.state()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    model.update(views[2])
+    copy.update(views[2])
+    a, b = model.state(), copy.state()
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert (copy.volume, copy.completeness, copy.closed_planes) == (model.volume, model.completeness,
+                                                                    model.closed_planes)

@@ -227,10 +227,14 @@ class _Graph:
                                                     self.snapshots, pure=False, priority=10, **self._pin[b])
 
     def block_states(self) -> list:
-        """Each block's pieces as the last fusion left them."""
-        return self.client.gather([self.client.submit(lambda fused, span: fused[1] if fused[1] is not None
-                                                      else _block_state(fused[0], span), s, span, pure=False,
-                                                      priority=10) for s, span in zip(self.states, self.spans)])
+        """Each block's pieces as the last fusion left them (read where its model lives: a
+        model pickles, but moving one copies its contours and every view's map)."""
+        return self.client.gather([self.client.submit(_pieces_of, s, span, pure=False, priority=10, **pin)
+                                   for s, span, pin in zip(self.states, self.spans, self._pin)])
+
+
+def _pieces_of(fused, span) -> dict:
+    return fused[1] if fused[1] is not None else _block_state(fused[0], span)
 
 
 def fused_views(sources, planes, client, blocks: int | None = None):
@@ -323,7 +327,7 @@ def fuse_distributed(sources, planes, client, blocks: int | None = None):
     parts = g.block_states()
     # Every block's model took every view's hash, name and map (a repeated view skipped, as
     # update skips it): the first block's are the model's.
-    seen, names, units, free = client.submit(_views_of, g.states[0], pure=False, priority=10).result()
+    seen, names, units, free = client.submit(_views_of, g.states[0], pure=False, priority=10, **g._pin[0]).result()
     return CrossSectionModel.from_state(g.planes, _merged(parts, free, seen, names, units))
 
 

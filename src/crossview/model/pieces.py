@@ -95,6 +95,15 @@ class Piece:
                                 float(polyline_length(as_f64(self.pts), self.closed)))
         return c[2]
 
+    def __getstate__(self):
+        # (without the length's cache, whose weak reference does not pickle: a model moved
+        # between Dask workers, or sent to a process, travels as its arrays)
+        return self.pts, self.w, self.fp, self.sig, self.closed, self.head, self.tail, self.simplified
+
+    def __setstate__(self, state):
+        self.pts, self.w, self.fp, self.sig, self.closed, self.head, self.tail, self.simplified = state
+        self._length = None
+
     def copy(self) -> "Piece":
         return Piece(self.pts.copy(), self.w.copy(), self.fp.copy(), self.sig.copy(), self.closed, self.head,
                      self.tail)
