@@ -123,22 +123,24 @@ def test_a_local_cluster_of_two_processes_gives_the_serial_model(scans, tunnel):
 def _worker_settings():
     import dask
 
-    return os.environ.get("CROSSVIEW_THREADS"), dask.config.get("distributed.worker.profile.enabled")
+    return (os.environ.get("CROSSVIEW_THREADS"), dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.worker.memory.monitor-interval"))
 
 
 def test_the_local_cluster_of_a_command_fills_the_cores_without_helper_threads():
     """Workers taking every core run the extraction's helper halves on their own thread, and
-    (no dashboard) do not sample their stacks; fewer workers keep their helper threads."""
+    (no dashboard) do not sample their stacks, and check their memory every second; fewer
+    workers keep their helper threads."""
     from crossview.distributed.cluster import client_for
 
     cores = len(os.sched_getaffinity(0))
     with client_for(cores) as client:
-        assert set(client.run(_worker_settings).values()) == {("1", False)}
+        assert set(client.run(_worker_settings).values()) == {("1", False, "1s")}
         # its scheduler hands out the reads as they come (the fusion bounds its read-ahead)
         assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.WORKER_SATURATION) == float("inf")
     if cores > 1:
         with client_for(1) as client:
-            assert set(client.run(_worker_settings).values()) == {(None, False)}
+            assert set(client.run(_worker_settings).values()) == {(None, False, "1s")}
 
 
 def _start(args, **kw):

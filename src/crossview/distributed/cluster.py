@@ -56,7 +56,10 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
         # A local cluster here has no dashboard, so its workers do not sample their own stacks
         # every 10 ms for its profile page (5% of the 40-scan campaign's time on two cores),
         # and its processes check their event loops' health every second instead of every
-        # 20 ms (an idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so).
+        # 20 ms (an idle cluster of two workers took 1.5 s of CPU in 15 s, 0.8 s so), their
+        # memory every second instead of every 100 ms (a worker holds a scan at a time) and
+        # the system's load, for a dashboard, every 2 s instead of 0.5 s (idle: 0.47 -> 0.18 s
+        # of CPU in 10 s; the scheduler's share of the two cores in a campaign's run).
         # Its scheduler hands out the reads as they are submitted, not one at a time as each
         # worker frees its thread (Dask's queuing of root tasks, there to keep workers from
         # loading too much at once; the fusion's own read-ahead bound does that here): a worker
@@ -64,6 +67,8 @@ def client_for(workers: int | None = None, scheduler: str | None = None):
         # workers, medians of 8 interleaved runs 10.1 -> 9.8 s).
         with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
                               "distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.system-monitor.interval": "2s",
                               "distributed.scheduler.worker-saturation": float("inf")}), \
                 LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                              silence_logs=logging.CRITICAL) as cluster, \
