@@ -6,7 +6,8 @@ serially (read and fuse, one process; and the same pinned to one core, the textb
 baseline) and on a LocalCluster of 2 worker processes
 (crossview.distributed), each in a fresh child process; the models compared; wall times,
 the scaling efficiency (serial / (2 x distributed), target >= 0.8) and the peak resident
-memory of the client and of each worker.
+memory of the client and of each worker; and this host's own ceiling for two processes
+(a loop that needs no coordination, run by two processes at once against one alone).
 
     python3 bench/bench_campaign.py [--stations 40] [--rows 1024] [--cols 4096] [--folder DIR]
 """
@@ -102,6 +103,42 @@ def _digest(model) -> str:
     return h.hexdigest()
 
 
+def _spin(_=None) -> float:
+    """Seconds of a pure compute loop (no memory traffic to speak of)."""
+    t = time.perf_counter()
+    s = 0
+    for i in range(6_000_000):
+        s += i % 7
+    return time.perf_counter() - t
+
+
+def _stream(_=None) -> float:
+    """Seconds of a memory-streaming loop (scan-sized float32 arrays, as an extraction's)."""
+    a = np.linspace(0.0, 1.0, 8_000_000, dtype=np.float32)
+    t = time.perf_counter()
+    for _ in range(20):
+        a = np.sqrt(a * 1.5 + 2.0)
+    return time.perf_counter() - t
+
+
+def _ceiling(workers: int, rounds: int = 8) -> dict:
+    """What this host gives to work that needs no coordination at all: a loop's time alone
+    over its time when ``workers`` processes run it at once (the slowest), medians of
+    interleaved rounds. No distributed run can scale better than this on the same cores."""
+    from multiprocessing import get_context
+
+    out = {}
+    with get_context("fork").Pool(workers) as pool:
+        for name, fn in (("compute", _spin), ("memory", _stream)):
+            pool.map(fn, range(workers))  # (the processes started and warm)
+            alone, together = [], []
+            for _ in range(rounds):
+                alone.append(fn())
+                together.append(max(pool.map(fn, range(workers))))
+            out[name] = float(np.median(alone) / np.median(together))
+    return out
+
+
 def _child(kind: str, folder: str, workers: int) -> dict:
     arg = {"distributed": f", {workers}", "serial1": ", True"}.get(kind, "")
     fn = "serial" if kind == "serial1" else kind
@@ -155,6 +192,9 @@ def main():
     print(f"  scaling efficiency {s['seconds'] / (args.workers * d['seconds']):.2f} against the serial run, "
           f"{s1['seconds'] / (args.workers * d['seconds']):.2f} against one core (target >= 0.8); "
           f"models identical: {same}")
+    c = _ceiling(args.workers)
+    print(f"  this host's own ceiling, {args.workers} processes at once against one alone (medians of 8 "
+          f"interleaved rounds): a compute loop {c['compute']:.2f}, a memory-streaming loop {c['memory']:.2f}")
 
 
 if __name__ == "__main__":
