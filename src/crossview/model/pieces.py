@@ -96,12 +96,13 @@ class Piece:
         return c[2]
 
     def __getstate__(self):
-        # (without the length's cache, whose weak reference does not pickle: a model moved
-        # between Dask workers, or sent to a process, travels as its arrays)
-        return self.pts, self.w, self.fp, self.sig, self.closed, self.head, self.tail, self.simplified
+        # (every slot but the length's cache, whose weak reference does not pickle: a model
+        # moved between Dask workers, or sent to a process, travels as its arrays)
+        return {k: getattr(self, k) for k in self.__slots__ if k != "_length"}
 
     def __setstate__(self, state):
-        self.pts, self.w, self.fp, self.sig, self.closed, self.head, self.tail, self.simplified = state
+        for k, v in state.items():
+            setattr(self, k, v)
         self._length = None
 
     def copy(self) -> "Piece":
