@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_PIXELS
-from ._cones import tile_cones
+from ._cones import beam_lengths, neighbour_chords, tile_cones
 
 __all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "GridDevice", "device_from_dict", "DEVICE_TYPES"]
 
@@ -44,9 +44,9 @@ def check_pixels(rows: int, cols: int, what: str = "rows x cols") -> None:
                          f"a range image may have (docs/cli.md, limits)")
 
 
-def _chord_angles(diff: np.ndarray) -> np.ndarray:
-    """(..., 3) differences of unit vectors -> the angles between them, float32."""
-    return (2 * np.arcsin(np.clip(np.linalg.norm(diff, axis=-1) / 2, 0, 1))).astype(np.float32)
+def _chord_angles(chords: np.ndarray) -> np.ndarray:
+    """Chords between unit vectors -> the angles between them, float32."""
+    return (2 * np.arcsin(np.clip(chords / 2, 0, 1))).astype(np.float32)
 
 
 class DeviceModel:
@@ -99,8 +99,8 @@ class DeviceModel:
         down_columns : (rows - 1, cols) float32, radians
             ``2 arcsin(|d1 - d2| / 2)`` of the two unit directions; NaN where a beam has none.
         """
-        d = np.asarray(self.directions(), np.float64)
-        return _chord_angles(d[:, 1:] - d[:, :-1]), _chord_angles(d[1:] - d[:-1])
+        along, down = neighbour_chords(np.ascontiguousarray(self.directions(), np.float64))
+        return _chord_angles(along), _chord_angles(down)
 
     def to_dict(self) -> dict:
         raise NotImplementedError
@@ -421,7 +421,7 @@ class GridDevice(DeviceModel):
         if d.ndim != 3 or d.shape[2] != 3 or d.shape[0] < 1 or d.shape[1] < 1:
             raise InputError(f"directions: expected an (H, W, 3) array, got shape {d.shape}")
         with np.errstate(invalid="ignore", divide="ignore"):
-            norm = np.linalg.norm(d, axis=-1, keepdims=True)
+            norm = beam_lengths(np.ascontiguousarray(d))[..., None]
             # Unit vectors to float32 precision stay as they are (a file's float32 directions
             # read back bit for bit); others are normalised. Then to float32 precision: 6e-8 rad,
             # a tenth of a micrometre at a metre, and half the bytes in a file.
@@ -445,12 +445,17 @@ class GridDevice(DeviceModel):
     def directions(self) -> np.ndarray:
         return self._d
 
+    def neighbour_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        # (the chords once for both: the angles, and the step as their median, which an update
+        # asks for after the extraction asked for the angles)
+        chords = neighbour_chords(self._d)
+        if self._step is None:
+            self._step = _median_step(chords)
+        return _chord_angles(chords[0]), _chord_angles(chords[1])
+
     def angular_step(self) -> float:
         if self._step is None:  # the median over the whole grid: once per device
-            d = self._d
-            steps = [np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), np.linalg.norm(d[1:] - d[:-1], axis=-1)]
-            vals = np.concatenate([s[np.isfinite(s)] for s in steps])
-            self._step = float(np.median(vals)) if vals.size else 0.0
+            self._step = _median_step(neighbour_chords(self._d))
         return self._step
 
     def to_dict(self) -> dict:
@@ -459,6 +464,13 @@ class GridDevice(DeviceModel):
 
     def __repr__(self):
         return f"GridDevice({self.rows} x {self.cols})"
+
+
+def _median_step(chords) -> float:
+    """The median of the finite chords between neighbouring beams (along rows, then down
+    columns), 0 for none: a measured grid's angular step."""
+    vals = np.concatenate([s[np.isfinite(s)].ravel() for s in chords])
+    return float(np.median(vals)) if vals.size else 0.0
 
 
 DEVICE_TYPES = {"spherical": SphericalDevice, "pinhole": PinholeDevice, "grid": GridDevice}
