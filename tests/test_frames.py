@@ -168,31 +168,32 @@ def test_a_spherical_devices_neighbour_angles_in_closed_form_are_those_of_its_di
 def test_a_grids_beam_kernels_give_numpys_values_bit_for_bit(seed):
     # (the kernels replaced numpy's norms over an axis of three: the jump rule, the
     # footprints and the normalised directions must not move by one bit)
-    from crossview.sensors._cones import beam_lengths, neighbour_chords
+    from crossview.sensors._cones import neighbour_chords
 
     rng = np.random.default_rng(seed)
     for shape in [(1, 1), (1, 5), (6, 1), (37, 53)]:
         d = rng.normal(size=shape + (3,)) * rng.uniform(1e-4, 10.0, size=shape + (1,))
         d[rng.random(shape) < 0.1] = np.nan
-        assert np.array_equal(beam_lengths(d), np.linalg.norm(d, axis=-1), equal_nan=True)
+        if min(shape) > 4:  # (unit already, to float32 or not; none at all; beyond float32; infinite)
+            d[0, :4] /= np.linalg.norm(d[0, :4], axis=-1, keepdims=True)
+            d[1, :2] = d[1, :2] / np.linalg.norm(d[1, :2], axis=-1, keepdims=True) * (1 + 2e-7)
+            d[2, 0], d[2, 1], d[2, 2, 1], d[3, 0, 2] = 0.0, 1e300, 1e39, np.inf
         along, down = neighbour_chords(d)
-        assert np.array_equal(along, np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), equal_nan=True)
-        assert np.array_equal(down, np.linalg.norm(d[1:] - d[:-1], axis=-1), equal_nan=True)
-        grid = cv.GridDevice(d)
-        u = grid.directions()
-        steps = [np.linalg.norm(u[:, 1:] - u[:, :-1], axis=-1), np.linalg.norm(u[1:] - u[:-1], axis=-1)]
-        vals = np.concatenate([s[np.isfinite(s)] for s in steps])
-        step = float(np.median(vals)) if vals.size else 0.0
-        fresh = cv.GridDevice(d)  # (its step from the angles' chords, not asked for first)
+        grid, fresh = cv.GridDevice(d), cv.GridDevice(d)  # (fresh: its step from its angles' chords)
         angles = fresh.neighbour_angles()
-        assert grid.angular_step() == fresh.angular_step() == step
-        ref = [(2 * np.arcsin(np.clip(s / 2, 0, 1))).astype(np.float32) for s in steps]
-        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(angles, ref))
-        with np.errstate(invalid="ignore", divide="ignore"):
+        u = grid.directions()
+        with np.errstate(all="ignore"):  # (numpy's own values, overflow and all)
+            assert np.array_equal(along, np.linalg.norm(d[:, 1:] - d[:, :-1], axis=-1), equal_nan=True)
+            assert np.array_equal(down, np.linalg.norm(d[1:] - d[:-1], axis=-1), equal_nan=True)
             n = np.linalg.norm(d, axis=-1, keepdims=True)
             unit = np.where(np.abs(n - 1.0) <= 3e-7, d, d / n).astype(np.float32).astype(np.float64)
-        unit[~np.isfinite(unit).all(axis=-1)] = np.nan
+            unit[~np.isfinite(unit).all(axis=-1)] = np.nan
+            steps = [np.linalg.norm(u[:, 1:] - u[:, :-1], axis=-1), np.linalg.norm(u[1:] - u[:-1], axis=-1)]
+            ref = [(2 * np.arcsin(np.clip(s / 2, 0, 1))).astype(np.float32) for s in steps]
         assert np.array_equal(u, unit, equal_nan=True)
+        vals = np.concatenate([s[np.isfinite(s)] for s in steps])
+        assert grid.angular_step() == fresh.angular_step() == (float(np.median(vals)) if vals.size else 0.0)
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(angles, ref))
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -89,7 +89,7 @@ SIGNATURES = {
     'crossview.sections._tracing:trace_curves': [
         "(Array(int32, 2, 'C', False, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), Array(float64, 1, 'C', False, aligned=True), float64, float64, Array(float32, 2, 'C', True, aligned=True), Array(float32, 2, 'C', True, aligned=True), float64, float64, Array(bool, 2, 'C', False, aligned=True), Array(float64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(int64, 1, 'C', False, aligned=True), Array(bool, 1, 'C', False, aligned=True), int64, int64)",
     ],
-    'crossview.sensors._cones:beam_lengths': [
+    'crossview.sensors._cones:unit_directions': [
         "(Array(float64, 3, 'C', False, aligned=True),)",
     ],
     'crossview.sensors._cones:neighbour_chords': [

@@ -1,5 +1,5 @@
 """Kernels of a device's beam geometry: the cones holding each tile's beams
-(DeviceModel.beam_cones), the beams' lengths and their neighbours' chords."""
+(DeviceModel.beam_cones), a grid's unit beams and their neighbours' chords."""
 
 from __future__ import annotations
 
@@ -48,25 +48,12 @@ def tile_cones(d, tile, overlap):
 
 
 @njit(cache=True, nogil=True)
-def beam_lengths(d):
-    """(H, W) float64: the length of each vector of ``d`` (H, W, 3) float64, summed as numpy's
-    ``linalg.norm(d, axis=-1)`` sums, ``(x * x + y * y) + z * z`` (the same bits: its reduction
-    over an axis of three strides through memory, 5x slower)."""
-    H, W = d.shape[0], d.shape[1]
-    out = np.empty((H, W))
-    for i in range(H):
-        for j in range(W):
-            x, y, z = d[i, j, 0], d[i, j, 1], d[i, j, 2]
-            out[i, j] = np.sqrt((x * x + y * y) + z * z)
-    return out
-
-
-@njit(cache=True, nogil=True)
 def neighbour_chords(d):
     """(along rows (H, W - 1), down columns (H - 1, W)) float64: the chord between each beam of
     ``d`` (H, W, 3) float64 and its neighbour, ``|d[i, j + 1] - d[i, j]|`` and
-    ``|d[i + 1, j] - d[i, j]|``, summed as :func:`beam_lengths` sums; NaN where a beam has
-    none."""
+    ``|d[i + 1, j] - d[i, j]|``, summed as numpy's ``linalg.norm(., axis=-1)`` sums,
+    ``(x * x + y * y) + z * z`` (the same bits; its reduction over an axis of three strides
+    through memory, 5x slower); NaN where a beam has none."""
     H, W = d.shape[0], d.shape[1]
     along = np.empty((H, max(W - 1, 0)))
     down = np.empty((max(H - 1, 0), W))
@@ -83,3 +70,26 @@ def neighbour_chords(d):
                 z = d[i + 1, j, 2] - d[i, j, 2]
                 down[i, j] = np.sqrt((x * x + y * y) + z * z)
     return along, down
+
+
+@njit(cache=True, nogil=True, error_model="numpy")  # (a zero vector: 0 / 0, NaN, as numpy divides)
+def unit_directions(d):
+    """(H, W, 3) float64: the vectors of ``d`` (H, W, 3) float64 as unit directions to float32
+    precision (GridDevice's beams): a vector within 3e-7 of unit length as it is, any other over
+    its length (summed as :func:`neighbour_chords` sums), each component then rounded to float32; all NaN for a
+    vector with a component that is not finite after that. The same values as numpy's
+    ``where(|n - 1| <= 3e-7, d, d / n).astype(float32).astype(float64)``, in one pass."""
+    H, W = d.shape[0], d.shape[1]
+    out = np.empty((H, W, 3))
+    for i in range(H):
+        for j in range(W):
+            x, y, z = d[i, j, 0], d[i, j, 1], d[i, j, 2]
+            n = np.sqrt((x * x + y * y) + z * z)
+            if not abs(n - 1.0) <= 3e-7:
+                x, y, z = x / n, y / n, z / n
+            x, y, z = np.float64(np.float32(x)), np.float64(np.float32(y)), np.float64(np.float32(z))
+            if np.isfinite(x) and np.isfinite(y) and np.isfinite(z):
+                out[i, j, 0], out[i, j, 1], out[i, j, 2] = x, y, z
+            else:
+                out[i, j, 0] = out[i, j, 1] = out[i, j, 2] = np.nan
+    return out

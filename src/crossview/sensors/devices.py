@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import MAX_PIXELS
-from ._cones import beam_lengths, neighbour_chords, tile_cones
+from ._cones import neighbour_chords, tile_cones, unit_directions
 
 __all__ = ["DeviceModel", "SphericalDevice", "PinholeDevice", "GridDevice", "device_from_dict", "DEVICE_TYPES"]
 
@@ -420,13 +420,10 @@ class GridDevice(DeviceModel):
         d = np.array(directions, dtype=np.float64)
         if d.ndim != 3 or d.shape[2] != 3 or d.shape[0] < 1 or d.shape[1] < 1:
             raise InputError(f"directions: expected an (H, W, 3) array, got shape {d.shape}")
-        with np.errstate(invalid="ignore", divide="ignore"):
-            norm = beam_lengths(np.ascontiguousarray(d))[..., None]
-            # Unit vectors to float32 precision stay as they are (a file's float32 directions
-            # read back bit for bit); others are normalised. Then to float32 precision: 6e-8 rad,
-            # a tenth of a micrometre at a metre, and half the bytes in a file.
-            d = np.where(np.abs(norm - 1.0) <= 3e-7, d, d / norm).astype(np.float32).astype(np.float64)
-        d[~np.isfinite(d).all(axis=-1)] = np.nan
+        # Unit vectors to float32 precision stay as they are (a file's float32 directions read
+        # back bit for bit); others are normalised. Then to float32 precision: 6e-8 rad, a
+        # tenth of a micrometre at a metre, and half the bytes in a file.
+        d = unit_directions(np.ascontiguousarray(d))
         d.setflags(write=False)
         self._d = d
         self._step = None
