@@ -167,7 +167,7 @@ class CrossSectionModel:
         # plane -> ((its pieces' arrays, closed flags, maps counted, extent), (mouth, depth, hidden),
         # (points the maps judged, their tolerances, verdicts): hidden.gap_depths_with_evidence)
         self._hidden: dict[int, tuple] = {}
-        self._sides: dict[int, tuple] = {}  # plane -> (its pieces, the larger side of their box)
+        self._sides: dict[int, tuple] = {}  # plane -> (its pieces' points arrays, the larger side of their box)
         self._free: list[FreeSpaceMap] = []  # each fused view's free-space evidence
         # per plane, its pieces (and their points arrays) as the last update left them, tidied:
         # the next update tidies only what it changes (and what lies beside that)
@@ -507,8 +507,11 @@ class CrossSectionModel:
         sides = []
         for k, ps in items:
             c = self._sides.get(k)
-            if c is None or c[0] is not ps:
-                c = self._sides[k] = (ps, float(np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max())
+            # (kept while the plane holds the same points arrays, whatever list holds them: a
+            # completeness' snapshot lists the pieces anew after every view)
+            if c is None or not (len(c[0]) == len(ps) and all(a is p.pts for a, p in zip(c[0], ps))):
+                c = self._sides[k] = ([p.pts for p in ps],
+                                      float(np.ptp(np.vstack([p.pts for p in ps]).astype(float), axis=0).max())
                                       if ps else 0.0)
             sides.append(c[1])
         return max(sides, default=0.0)
@@ -585,7 +588,8 @@ class CrossSectionModel:
     def _completeness_now(self):
         """The completeness of the model as it is now, worked out when called (see UpdateSummary)."""
         # (an update gives a piece new arrays and end reasons, never writes into its arrays)
-        snapshot = {k: [_Still(p.pts, p.closed) for p in ps] for k, ps in enumerate(self._pieces)}
+        # (each piece's length as its cache holds it: most pieces are as the views before left them)
+        snapshot = {k: [_Still(p.pts, p.closed, p._length) for p in ps] for k, ps in enumerate(self._pieces)}
         maps = len(self._free)
         return lambda: self._completeness_of(snapshot, maps)
 
@@ -700,18 +704,22 @@ class CrossSectionModel:
 
 
 class _Still:
-    """A piece's geometry as it was when an update ended (what completeness reads)."""
+    """A piece's geometry as it was when an update ended (what completeness reads), with the
+    piece's cached length when it had one (``Piece._length``: read, never worked out, here)."""
 
-    __slots__ = ("pts", "closed")
+    __slots__ = ("pts", "closed", "_cached")
 
-    def __init__(self, pts, closed):
-        self.pts, self.closed = pts, closed
+    def __init__(self, pts, closed, cached=None):
+        self.pts, self.closed, self._cached = pts, closed, cached
 
     def __len__(self):
         return len(self.pts)
 
     @property
     def length(self) -> float:
+        c = self._cached
+        if c is not None and c[0]() is self.pts and c[1] == self.closed:
+            return c[2]
         return float(polyline_length(as_f64(self.pts), self.closed))
 
 
