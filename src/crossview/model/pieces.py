@@ -109,6 +109,12 @@ class Piece:
         return Piece(self.pts.copy(), self.w.copy(), self.fp.copy(), self.sig.copy(), self.closed, self.head,
                      self.tail)
 
+    def twin(self) -> "Piece":
+        """A new piece on the same arrays: what a trial merge may change without touching this
+        one (a merge or a compaction gives a piece new arrays and never writes into its
+        arrays, so only the object need be new)."""
+        return Piece(self.pts, self.w, self.fp, self.sig, self.closed, self.head, self.tail)
+
     def sub(self, a: int, b: int) -> "Piece":
         """Points a..b-1 as an open piece (ends inherit where they are the piece's own ends)."""
         return Piece(self.pts[a:b], self.w[a:b], self.fp[a:b], self.sig[a:b], False,

@@ -56,9 +56,10 @@ def absorb_redundant(pieces: list, fresh=None, start: int | None = None) -> list
         starts = np.array([0, *itertools.accumulate(len(q) for q in others)], np.int64)
         if not any_far(as_f64(p.pts), as_f64(np.concatenate([q.pts for q in others])), starts,
                        np.array([q.closed for q in others]), thresh, -2.0, 0):
-            merged, grown = merge_curve([q.copy() for q in others], p)
+            # (on twins: a merge that is not kept leaves the pieces as they were)
+            merged, grown = merge_curve([q.twin() for q in others], p)
             if grown == 0.0 and len(merged) == len(others):
-                out = merged  # p added nothing: it was redundant (and is folded in); all are copies
+                out = merged  # p added nothing: it was redundant (and is folded in); all are twins
                 todo = list(_redundancy_candidates(out, [True] * len(out))[::-1])
                 reaches = None
             elif len(p) < ALONGSIDE_MIN_WAY and len(merged) > len(others) and grown < thresh:
