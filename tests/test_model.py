@@ -538,3 +538,32 @@ def test_a_pickled_model_fuses_on_as_the_model_it_was_copied_from(seed_scene):
     assert all(np.array_equal(a[k], b[k]) for k in a)
     assert (copy.volume, copy.completeness, copy.closed_planes) == (model.volume, model.completeness,
                                                                     model.closed_planes)
+
+
+def test_a_trial_merge_never_writes_into_the_pieces_it_is_given(seed_scene, monkeypatch):
+    """absorb_redundant tries its merges on twins of the plane's pieces (new objects on the same
+    arrays, kept only when the merge is): that needs the merge to give pieces new arrays, never
+    to write into theirs. Every trial here gets read-only arrays, and the model is the same."""
+    import crossview.model.tidy as tidy
+
+    real, calls = tidy.merge_curve, []
+
+    def frozen(pieces, new):
+        for q in [*pieces, new]:
+            for a in (q.pts, q.w, q.fp, q.sig):
+                a.flags.writeable = False  # (a write raises: "assignment destination is read-only")
+        calls.append(len(pieces))
+        return real(pieces, new)
+
+    views = seed_scene.scan()
+    planes = cv.parse_planes("z:0.25:59.75:0.5")
+    plain = cv.CrossSectionModel(planes)
+    for v in views:
+        plain.update(v)
+    monkeypatch.setattr(tidy, "merge_curve", frozen)
+    tried = cv.CrossSectionModel(planes)
+    for v in views:
+        tried.update(v)
+    assert calls  # (the seed's views give the rule candidates to try)
+    a, b = plain.state(), tried.state()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
