@@ -76,9 +76,10 @@ def neighbour_chords(d):
 def unit_directions(d):
     """(H, W, 3) float64: the vectors of ``d`` (H, W, 3) float64 as unit directions to float32
     precision (GridDevice's beams): a vector within 3e-7 of unit length as it is, any other over
-    its length (summed as :func:`neighbour_chords` sums), each component then rounded to float32; all NaN for a
-    vector with a component that is not finite after that. The same values as numpy's
-    ``where(|n - 1| <= 3e-7, d, d / n).astype(float32).astype(float64)``, in one pass."""
+    its length (summed as :func:`neighbour_chords` sums), each component then rounded to
+    float32; all NaN for a vector with a component that is not finite after that. The same
+    values as numpy's ``where(|n - 1| <= 3e-7, d, d / n).astype(float32).astype(float64)``, in
+    one pass."""
     H, W = d.shape[0], d.shape[1]
     out = np.empty((H, W, 3))
     for i in range(H):
