@@ -187,6 +187,41 @@ def test_stanford_conf_pose_convention_against_the_reference_mesh():
     assert np.median(d) > 0.01
 
 
+def test_an_ascii_grid_read_by_the_fast_path_or_token_by_token_is_the_same(view, tmp_path, monkeypatch):
+    # (the usual layout's integers go through numpy's C parser; any other layout, and any file
+    # the fast path cannot read, token by token, which names what is wrong)
+    import crossview.rangeimage.readers.ply as ply
+
+    ascii_ply(view, tmp_path / "a.ply")
+    taken = []
+    fast = ply._parse_ascii_grid
+    monkeypatch.setattr(ply, "_parse_ascii_grid", lambda *a: taken.append(fast(*a)) or taken[-1])
+    a = read_ply_grid(tmp_path / "a.ply", units="mm")
+    assert taken[-1] is not None
+    monkeypatch.setattr(ply, "_parse_ascii_grid", lambda *a: None)
+    b = read_ply_grid(tmp_path / "a.ply", units="mm")
+    assert np.array_equal(a.ranges, b.ranges, equal_nan=True)
+    assert np.array_equal(a.device.directions(), b.device.directions(), equal_nan=True)
+    monkeypatch.setattr(ply, "_parse_ascii_grid", lambda *a: taken.append(fast(*a)) or taken[-1])
+    raw = (tmp_path / "a.ply").read_bytes()
+    head, body = raw.split(b"end_header\r\n")
+    # two vertices on one line: read token by token, to the same image
+    first, second, rest = body.split(b"\r\n", 2)
+    (tmp_path / "joined.ply").write_bytes(head + b"end_header\r\n" + first + b" " + second + b"\r\n" + rest)
+    c = read_ply_grid(tmp_path / "joined.ply", units="mm")
+    assert taken[-1] is None and np.array_equal(c.ranges, b.ranges, equal_nan=True)
+    # a list length that is no integer: the same error as token by token
+    (tmp_path / "float.ply").write_bytes(raw.replace(b"\r\n0\r\n", b"\r\n0.0\r\n", 1))
+    with pytest.raises(cv.FileFormatError, match="float.ply: truncated or malformed in element 'range_grid'"):
+        read_ply_grid(tmp_path / "float.ply")
+    assert taken[-1] is None
+    # an index too large for 64 bits: an error naming the file and the index, not a traceback
+    (tmp_path / "huge.ply").write_bytes(raw.replace(b"\r\n1 0\r\n", b"\r\n1 99999999999999999999\r\n", 1))
+    with pytest.raises(cv.FileFormatError, match="huge.ply: element 'range_grid' holds index 99999999999999999999"):
+        read_ply_grid(tmp_path / "huge.ply")
+    assert taken[-1] is None
+
+
 def test_damaged_ply_files(view, tmp_path):
     view.to_ply(tmp_path / "v.ply")
     raw = (tmp_path / "v.ply").read_bytes()

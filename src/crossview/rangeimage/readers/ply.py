@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
 from typing import NamedTuple
 
@@ -92,8 +93,17 @@ def _is_number(token: bytes) -> bool:
         return False
 
 
+_INT_MAX = np.iinfo(np.int64).max
+#: ASCII whitespace as bytes.split() takes it (space, tab, newline, vertical tab, form feed, return).
+_SPACE = np.zeros(256, bool)
+_SPACE[[9, 10, 11, 12, 13, 32]] = True
+
+
 def _parse_ascii(path, body: bytes, elements):
     """Scalars as (count, props) float arrays; a list element as each list's first item (-1 if empty)."""
+    fast = _parse_ascii_grid(body, elements)
+    if fast is not None:
+        return fast
     tokens = body.split()
     pos = 0
     out = {}
@@ -115,7 +125,7 @@ def _parse_ascii(path, body: bytes, elements):
             # int() per token took most of the reading time. Otherwise token by token.
             try:
                 ints = np.array(tokens[pos:], dtype=np.int64)
-            except ValueError:
+            except (ValueError, OverflowError):
                 ints = None
             if ints is not None:
                 first, used = _first_items(ints, el["count"])
@@ -134,9 +144,61 @@ def _parse_ascii(path, body: bytes, elements):
                     pos += 1 + c
             except (IndexError, ValueError):
                 raise FileFormatError(f"{path}: truncated or malformed in element {el['name']!r}") from None
-            out[el["name"]] = np.array([c[0] if c else -1 for c in lists], np.int64)
+            try:
+                out[el["name"]] = np.array([c[0] if c else -1 for c in lists], np.int64)
+            except OverflowError:
+                big = next(c[0] for c in lists if c and not -2**63 <= c[0] < 2**63)
+                raise FileFormatError(f"{path}: element {el['name']!r} holds index {big}, too large") from None
         else:
             raise FileFormatError(f"{path}: element {el['name']!r} mixes lists and scalars (not a range grid)")
+    return out
+
+
+def _parse_ascii_grid(body: bytes, elements):
+    """:func:`_parse_ascii` of the usual range grid, or None for anything else (then read token
+    by token, which names what is wrong): scalar elements of one line each, then one list
+    element that ends the file, every token of it an integer. The lists' integers are read by
+    numpy's C parser straight from the bytes, where splitting them into tokens and converting
+    each was 40% of reading a Stanford scan."""
+    if not elements or len(elements[-1]["props"]) != 1 or not all(
+            all(len(q) == 2 for q in el["props"]) for el in elements[:-1]):
+        return None
+    lines = sum(el["count"] for el in elements[:-1])
+    raw = np.frombuffer(body, np.uint8)
+    if lines:
+        ends = np.flatnonzero(raw == 10)
+        if len(ends) < lines:
+            return None
+        cut = int(ends[lines - 1]) + 1
+    else:
+        cut = 0
+    tokens = body[:cut].split()
+    if len(tokens) != sum(el["count"] * len(el["props"]) for el in elements[:-1]):
+        return None
+    out, pos = {}, 0
+    for el in elements[:-1]:
+        n = el["count"] * len(el["props"])
+        try:
+            out[el["name"]] = np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(el["props"]))
+        except ValueError:
+            return None
+        pos += n
+    rest = raw[cut:]
+    space = _SPACE[rest]
+    # tokens: where a run of non-space starts
+    count = int(np.count_nonzero(~space[1:] & space[:-1])) + (1 if len(rest) and not space[0] else 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (numpy warns, then stops, at the first token that is no integer)
+        try:
+            ints = np.fromstring(body[cut:], dtype=np.int64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+    if len(ints) != count or (count and (ints.max() == _INT_MAX or ints.min() == -_INT_MAX - 1)):
+        return None  # (numpy's parser clips what overflows 64 bits: token by token names it)
+    first, used = _first_items(ints, elements[-1]["count"])
+    if used < 0:
+        return None
+    out[elements[-1]["name"]] = first
     return out
 
 
