@@ -210,6 +210,11 @@ def test_an_ascii_grid_read_by_the_fast_path_or_token_by_token_is_the_same(view,
     (tmp_path / "joined.ply").write_bytes(head + b"end_header\r\n" + first + b" " + second + b"\r\n" + rest)
     c = read_ply_grid(tmp_path / "joined.ply", units="mm")
     assert taken[-1] is None and np.array_equal(c.ranges, b.ranges, equal_nan=True)
+    # an element after the grid: read token by token, to the same image
+    (tmp_path / "after.ply").write_bytes(head + b"element note 1\r\nproperty float a\r\nend_header\r\n" + body
+                                         + b"7\r\n")
+    d = read_ply_grid(tmp_path / "after.ply", units="mm")
+    assert taken[-1] is None and np.array_equal(d.ranges, b.ranges, equal_nan=True)
     # a list length that is no integer: the same error as token by token
     (tmp_path / "float.ply").write_bytes(raw.replace(b"\r\n0\r\n", b"\r\n0.0\r\n", 1))
     with pytest.raises(cv.FileFormatError, match="float.ply: truncated or malformed in element 'range_grid'"):

@@ -160,9 +160,9 @@ def _parse_ascii_grid(body: bytes, elements):
     element that ends the file, every token of it an integer. The lists' integers are read by
     numpy's C parser straight from the bytes, where splitting them into tokens and converting
     each was 40% of reading a Stanford scan."""
-    if not elements or len(elements[-1]["props"]) != 1 or not all(
+    if not elements or len(elements[-1]["props"]) != 1 or len(elements[-1]["props"][0]) == 2 or not all(
             all(len(q) == 2 for q in el["props"]) for el in elements[:-1]):
-        return None
+        return None  # (the last element one list, every other all scalars)
     lines = sum(el["count"] for el in elements[:-1])
     raw = np.frombuffer(body, np.uint8)
     if lines:
