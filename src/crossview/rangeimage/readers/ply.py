@@ -191,7 +191,7 @@ def _parse_ascii_grid(body: bytes, elements):
         warnings.simplefilter("error")  # (numpy warns, then stops, at the first token that is no integer)
         try:
             ints = np.fromstring(body[cut:], dtype=np.int64, sep=" ")
-        except (ValueError, DeprecationWarning):
+        except (ValueError, Warning):
             return None
     if len(ints) != count or (count and (ints.max() == _INT_MAX or ints.min() == -_INT_MAX - 1)):
         return None  # (numpy's parser clips what overflows 64 bits: token by token names it)
