@@ -23,6 +23,10 @@ Also reported: the planning time per view.
     python3 bench/bench_planning.py --true-greedy SCENE  (a plan one view at a time with exact
         gains: each next view the candidate adding most true coverage, all scanned for real;
         about 10 minutes for the turret)
+    python3 bench/bench_planning.py --true-probes SCENE [--flat]  (a diagnosis of the estimate:
+        the plan with its probes put on the exact hidden contour, five a gap, facing the exact
+        surface, or with those normals flat in the plane: how many views the plan would need
+        were its guess of each gap's hidden contour right)
     python3 bench/bench_planning.py --means [SCENE ...]  (mean true coverage after 6, 8 and
         12 planned views over eight first views per scene, and each run's views to the target
         (up to 16): a steadier measure of a change to the plan than the single run's
@@ -188,6 +192,95 @@ def true_greedy(name):
         sensor = best[1]
 
 
+def _true_probes(solid, model, flat=False, step=0.25, delta=0.1):
+    """What ``gap_probes`` returns, from the exact solid instead of the model's guess (a
+    diagnosis of the estimate, never a plan): each gap's probes five points of the exact contour
+    the model does not cover (within 0.5 mm) nearest that gap, spread along it, each facing the
+    exact surface's outward normal there (its tilt out of the plane from the sections ``delta``
+    either side; ``flat``: without that tilt); each gap worth the exact contour it hides."""
+    gaps = model.gaps()
+    P, owner, N = [], [], []
+    for k, plane in enumerate(model.planes):
+        mine = [i for i, g in enumerate(gaps) if g.plane == k]
+        section = solid.section(plane)
+        exact = section.boundary
+        if not mine or exact.length == 0:
+            continue
+        s = np.arange(0, exact.length, step)
+        samples = shapely.line_interpolate_point(exact, s)
+        curves = [np.vstack([c.points2d, c.points2d[:1]]) if c.closed else c.points2d for c in model[k]]
+        d = shapely.distance(samples, shapely.MultiLineString(curves)) if curves else np.full(len(samples), np.inf)
+        miss = np.flatnonzero(d > 0.5)
+        if not len(miss):
+            continue
+        xy = shapely.get_coordinates(samples[miss])
+        ahead = shapely.get_coordinates(shapely.line_interpolate_point(exact, s[miss] + 0.05))
+        behind = shapely.get_coordinates(shapely.line_interpolate_point(exact, np.maximum(s[miss] - 0.05, 0)))
+        t2 = ahead - behind
+        n2 = np.column_stack([t2[:, 1], -t2[:, 0]]) / np.maximum(np.hypot(*t2.T), 1e-12)[:, None]
+        out = ~shapely.contains_xy(section, *(xy + 0.02 * n2).T)
+        n2 = np.where(out[:, None], n2, -n2)  # (outward: away from the material)
+        u, v, m = plane.u, plane.v, np.asarray(plane.normal, float)
+        n3 = n2[:, :1] * u + n2[:, 1:] * v
+        if not flat:  # the slope along the normal: the signed distance to the sections either side
+            f = []
+            for h in (-delta, delta):
+                near = solid.section(cv.Plane(np.asarray(plane.origin) + h * m, m, u))
+                dist = shapely.distance(near.boundary, shapely.points(xy))
+                f.append(np.where(shapely.contains_xy(near, *xy.T), -dist, dist))
+            n3 = n3 + ((f[1] - f[0]) / (2 * delta))[:, None] * m
+            n3 /= np.linalg.norm(n3, axis=1)[:, None]
+        xyz = plane.to_3d(xy)
+        A = np.array([gaps[i].start for i in mine])
+        AB = np.array([gaps[i].end for i in mine]) - A
+        t = np.clip(((xyz[:, None] - A[None]) * AB[None]).sum(-1) / np.maximum((AB ** 2).sum(1), 1e-12)[None], 0, 1)
+        nearest = np.argmin(np.linalg.norm(xyz[:, None] - (A[None] + t[..., None] * AB[None]), axis=-1), axis=1)
+        P.append(xyz)
+        owner.append(np.array(mine)[nearest])
+        N.append(n3)
+    lengths = np.zeros(len(gaps))
+    if not P:
+        return np.zeros((0, 3)), np.zeros(0, int), np.zeros((0, 3)), lengths, np.zeros(0), np.zeros(0)
+    P, owner, N = np.vstack(P), np.concatenate(owner), np.vstack(N)
+    lengths = step * np.bincount(owner, minlength=len(gaps)).astype(float)
+    keep = np.concatenate([idx[np.unique(np.linspace(0, len(idx) - 1, min(5, len(idx))).round().astype(int))]
+                           for idx in (np.flatnonzero(owner == g) for g in np.unique(owner))])
+    P, owner, N = P[keep], owner[keep], N[keep]
+    weights = 1.0 / np.bincount(owner, minlength=len(gaps))[owner]
+    skip = 0.25 * np.array([gaps[i].length for i in owner])
+    return P, owner, N, lengths, skip, weights
+
+
+def true_probes(name, flat=False):
+    """The plan with the estimate replaced by the truth: the planner's own candidates, ranking
+    and lines of sight, its probes on the exact hidden contour (:func:`_true_probes`). How many
+    views the plan would need were its guess of each gap's hidden contour right."""
+    import crossview.planning.plan as plan_module
+
+    solid, scene, planes, lo, centre, template = _setup(name)
+    cands = _candidates(centre, template)
+    ring = _best_ring(scene, planes, centre, template)
+    sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=ring[1] if ring else 30, phase=-90)[0]
+    model = cv.CrossSectionModel(planes)
+    guess = plan_module.gap_probes
+    plan_module.gap_probes = lambda m: _true_probes(solid, m, flat)
+    try:
+        print(f"{name}: the plan with probes on the exact hidden contour{' (their normals flat)' if flat else ''}")
+        for n in range(1, MAX_VIEWS + 1):
+            model.update(scene.scan_sensor(sensor))
+            cov = coverage(model, solid)
+            d = sensor.pose.translation - centre
+            print(f"  view {n:2d} (elevation {np.degrees(np.arcsin(d[2] / np.linalg.norm(d))):5.1f}, azimuth "
+                  f"{np.degrees(np.arctan2(d[1], d[0])):6.1f} deg): {100 * cov:.2f}%", flush=True)
+            if cov >= TARGET:
+                break
+            (pick,) = cv.plan_views(model, cands, n=1, floor=float(lo[2]))
+            cands = [c for c in cands if c is not pick.sensor]
+            sensor = pick.sensor
+    finally:
+        plan_module.gap_probes = guess
+
+
 def _best_ring(scene, planes, centre, template):
     """(k, elevation) of the smallest evenly spaced ring that covers the target, or None."""
     best = None
@@ -313,6 +406,9 @@ if __name__ == "__main__":
         oracle(" ".join(sys.argv[2:]))
     elif sys.argv[1:2] == ["--true-greedy"]:
         true_greedy(" ".join(sys.argv[2:]))
+    elif sys.argv[1:2] == ["--true-probes"]:
+        flat = "--flat" in sys.argv
+        true_probes(" ".join(a for a in sys.argv[2:] if a != "--flat"), flat)
     elif sys.argv[1:2] == ["--means"]:
         means(sys.argv[2:])
     else:
