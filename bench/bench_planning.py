@@ -161,22 +161,34 @@ def oracle(name, views=12, pool=30):
         sensor = pick
 
 
+def _first_view(scene, planes, centre, template):
+    """The planned runs' first view: on the best fixed ring's start (30 degrees up without one)."""
+    ring = _best_ring(scene, planes, centre, template)
+    return cv.ring_candidates(centre, RADIUS, 1, template, elevation=ring[1] if ring else 30, phase=-90)[0]
+
+
+def _scan_and_report(model, scene, solid, sensor, centre, n) -> float:
+    """Fuse ``sensor``'s scan, print the view's line (its position, the true coverage) and return
+    the coverage."""
+    model.update(scene.scan_sensor(sensor))
+    cov = coverage(model, solid)
+    d = sensor.pose.translation - centre
+    print(f"  view {n:2d} (elevation {np.degrees(np.arcsin(d[2] / np.linalg.norm(d))):5.1f}, azimuth "
+          f"{np.degrees(np.arctan2(d[1], d[0])):6.1f} deg): {100 * cov:.2f}%", flush=True)
+    return cov
+
+
 def true_greedy(name):
     """A plan one view at a time with exact gains, what the estimated gains aim at: from the
     planned runs' first view, each next view the candidate that adds most true coverage
     (every candidate scanned for real)."""
     solid, scene, planes, lo, centre, template = _setup(name)
     cands = [c for c in _candidates(centre, template) if c.pose.translation[2] >= lo[2]]
-    ring = _best_ring(scene, planes, centre, template)
-    sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=ring[1] if ring else 30, phase=-90)[0]
+    sensor = _first_view(scene, planes, centre, template)
     model, scans = cv.CrossSectionModel(planes), {}
     print(f"{name}: each next view the candidate adding most true coverage ({len(cands)} scanned for real)")
     for n in range(1, MAX_VIEWS + 1):
-        model.update(scene.scan_sensor(sensor))
-        cov = coverage(model, solid)
-        d = sensor.pose.translation - centre
-        print(f"  view {n:2d} (elevation {np.degrees(np.arcsin(d[2] / np.linalg.norm(d))):5.1f}, azimuth "
-              f"{np.degrees(np.arctan2(d[1], d[0])):6.1f} deg): {100 * cov:.2f}%", flush=True)
+        cov = _scan_and_report(model, scene, solid, sensor, centre, n)
         if cov >= TARGET:
             break
         state, best = model.state(), (-1.0, None)
@@ -259,19 +271,14 @@ def true_probes(name, flat=False):
 
     solid, scene, planes, lo, centre, template = _setup(name)
     cands = _candidates(centre, template)
-    ring = _best_ring(scene, planes, centre, template)
-    sensor = cv.ring_candidates(centre, RADIUS, 1, template, elevation=ring[1] if ring else 30, phase=-90)[0]
+    sensor = _first_view(scene, planes, centre, template)
     model = cv.CrossSectionModel(planes)
     guess = plan_module.gap_probes
     plan_module.gap_probes = lambda m: _true_probes(solid, m, flat)
     try:
         print(f"{name}: the plan with probes on the exact hidden contour{' (their normals flat)' if flat else ''}")
         for n in range(1, MAX_VIEWS + 1):
-            model.update(scene.scan_sensor(sensor))
-            cov = coverage(model, solid)
-            d = sensor.pose.translation - centre
-            print(f"  view {n:2d} (elevation {np.degrees(np.arcsin(d[2] / np.linalg.norm(d))):5.1f}, azimuth "
-                  f"{np.degrees(np.arctan2(d[1], d[0])):6.1f} deg): {100 * cov:.2f}%", flush=True)
+            cov = _scan_and_report(model, scene, solid, sensor, centre, n)
             if cov >= TARGET:
                 break
             (pick,) = cv.plan_views(model, cands, n=1, floor=float(lo[2]))
