@@ -215,6 +215,11 @@ def test_an_ascii_grid_read_by_the_fast_path_or_token_by_token_is_the_same(view,
                                          + b"7\r\n")
     d = read_ply_grid(tmp_path / "after.ply", units="mm")
     assert taken[-1] is None and np.array_equal(d.ranges, b.ranges, equal_nan=True)
+    # a vertex coordinate that is no number: named, on the fast path as token by token
+    bad = raw.replace(b"end_header\r\n", b"end_header\r\nnope", 1).replace(first + b"\r\n", b" 0 0\r\n", 1)
+    (tmp_path / "nan.ply").write_bytes(bad)
+    with pytest.raises(cv.FileFormatError, match="nan.ply: element 'vertex' holds 'nope' where a number belongs"):
+        read_ply_grid(tmp_path / "nan.ply")
     # a list length that is no integer: the same error as token by token
     (tmp_path / "float.ply").write_bytes(raw.replace(b"\r\n0\r\n", b"\r\n0.0\r\n", 1))
     with pytest.raises(cv.FileFormatError, match="float.ply: truncated or malformed in element 'range_grid'"):

@@ -99,9 +99,22 @@ _SPACE = np.zeros(256, bool)
 _SPACE[[9, 10, 11, 12, 13, 32]] = True
 
 
+def _ascii_scalars(path, tokens: list, pos: int, el) -> np.ndarray:
+    """Scalar element ``el`` as a (count, props) float array from ``tokens`` at ``pos``."""
+    n = el["count"] * len(el["props"])
+    if pos + n > len(tokens):
+        raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
+    try:
+        return np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(el["props"]))
+    except ValueError:
+        bad = next(t for t in tokens[pos:pos + n] if not _is_number(t))
+        raise FileFormatError(f"{path}: element {el['name']!r} holds {bad.decode(errors='replace')!r} "
+                              f"where a number belongs") from None
+
+
 def _parse_ascii(path, body: bytes, elements):
     """Scalars as (count, props) float arrays; a list element as each list's first item (-1 if empty)."""
-    fast = _parse_ascii_grid(body, elements)
+    fast = _parse_ascii_grid(path, body, elements)
     if fast is not None:
         return fast
     tokens = body.split()
@@ -110,16 +123,8 @@ def _parse_ascii(path, body: bytes, elements):
     for el in elements:
         props = el["props"]
         if all(len(p) == 2 for p in props):
-            n = el["count"] * len(props)
-            if pos + n > len(tokens):
-                raise FileFormatError(f"{path}: truncated in element {el['name']!r}")
-            try:
-                out[el["name"]] = np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(props))
-            except ValueError:
-                bad = next(t for t in tokens[pos:pos + n] if not _is_number(t))
-                raise FileFormatError(f"{path}: element {el['name']!r} holds {bad.decode(errors='replace')!r} "
-                                      f"where a number belongs") from None
-            pos += n
+            out[el["name"]] = _ascii_scalars(path, tokens, pos, el)
+            pos += el["count"] * len(props)
         elif len(props) == 1:  # one list per element (range_grid, faces)
             # The rest as integers in one go when it is all integers (a range grid ends the file):
             # int() per token took most of the reading time. Otherwise token by token.
@@ -154,7 +159,7 @@ def _parse_ascii(path, body: bytes, elements):
     return out
 
 
-def _parse_ascii_grid(body: bytes, elements):
+def _parse_ascii_grid(path, body: bytes, elements):
     """:func:`_parse_ascii` of the usual range grid, or None for anything else (then read token
     by token, which names what is wrong): scalar elements of one line each, then one list
     element that ends the file, every token of it an integer. The lists' integers are read by
@@ -176,13 +181,9 @@ def _parse_ascii_grid(body: bytes, elements):
     if len(tokens) != sum(el["count"] * len(el["props"]) for el in elements[:-1]):
         return None
     out, pos = {}, 0
-    for el in elements[:-1]:
-        n = el["count"] * len(el["props"])
-        try:
-            out[el["name"]] = np.array(tokens[pos:pos + n], dtype=float).reshape(el["count"], len(el["props"]))
-        except ValueError:
-            return None
-        pos += n
+    for el in elements[:-1]:  # (a number that is none: the error token by token would give)
+        out[el["name"]] = _ascii_scalars(path, tokens, pos, el)
+        pos += el["count"] * len(el["props"])
     rest = raw[cut:]
     space = _SPACE[rest]
     # tokens: where a run of non-space starts
